@@ -1,0 +1,3 @@
+from groupleader.cli import main
+
+main()

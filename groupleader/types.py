@@ -1,0 +1,137 @@
+"""Values passed between pipeline stages.
+
+Contracts (see DESIGN): frames are numbered from 1, as in MOT ``gt.txt``; boxes are
+``x, y, w, h`` in pixels with the top-left corner at ``(x, y)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Role names every stage and output uses.
+LEADER = "leader"
+MEMBER = "member"
+NON_MEMBER = "non-member"
+POTENTIAL_MEMBER = "potential-member"
+UNASSIGNED = "unassigned"
+ROLES = (LEADER, MEMBER, NON_MEMBER, POTENTIAL_MEMBER, UNASSIGNED)
+#: The roles an evaluation scores (the undecided ones count as non-member predictions there).
+FINAL_ROLES = (LEADER, MEMBER, NON_MEMBER)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One decoded frame.
+
+    index: 1-based frame number. time_ns: presentation/log time in nanoseconds.
+    image: (H, W, 3) uint8 BGR.
+    """
+
+    index: int
+    time_ns: int
+    image: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.index < 1:
+            raise ValueError(f"frame index must be >= 1, got {self.index}")
+        if self.image.ndim != 3 or self.image.shape[2] != 3 or self.image.dtype != np.uint8:
+            raise ValueError(f"frame image must be (H, W, 3) uint8, got {self.image.shape} {self.image.dtype}")
+
+
+@dataclass(frozen=True)
+class MotionBox:
+    """Bounding rectangle of the changed pixels (paper 4.1, the yellow box)."""
+
+    x: int
+    y: int
+    w: int
+    h: int
+
+    def as_xywh(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.w, self.h], dtype=float)
+
+
+def _column(values, n: int, dtype, name: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=dtype)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    return arr
+
+
+@dataclass
+class Detections:
+    """People boxes of one frame, struct of arrays.
+
+    xywh: (N, 4) float boxes. scores: (N,) detector scores. track_ids: (N,) int, -1 before
+    matching. roles: (N,) str role names from :data:`ROLES`. tags: (N,) str, the paper's tag
+    type (``permanent`` / ``transient`` / ``""``).
+    """
+
+    xywh: np.ndarray
+    scores: np.ndarray = None  # type: ignore[assignment]
+    track_ids: np.ndarray = None  # type: ignore[assignment]
+    roles: np.ndarray = None  # type: ignore[assignment]
+    tags: np.ndarray = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        xywh = np.asarray(self.xywh, dtype=float)
+        if xywh.size == 0:
+            xywh = xywh.reshape(0, 4)
+        if xywh.ndim != 2 or xywh.shape[1] != 4:
+            raise ValueError(f"xywh must have shape (N, 4), got {xywh.shape}")
+        n = len(xywh)
+        self.xywh = xywh
+        self.scores = _column(np.zeros(n) if self.scores is None else self.scores, n, float, "scores")
+        self.track_ids = _column(np.full(n, -1) if self.track_ids is None else self.track_ids, n, int, "track_ids")
+        self.roles = _column(np.full(n, UNASSIGNED) if self.roles is None else self.roles, n, object, "roles")
+        self.tags = _column(np.full(n, "") if self.tags is None else self.tags, n, object, "tags")
+        bad = set(self.roles.tolist()) - set(ROLES)
+        if bad:
+            raise ValueError(f"unknown roles {sorted(bad)}; expected one of {ROLES}")
+
+    def __len__(self) -> int:
+        return len(self.xywh)
+
+    @classmethod
+    def empty(cls) -> Detections:
+        return cls(np.zeros((0, 4)))
+
+    def __getitem__(self, index) -> Detections:
+        """Select rows by integer array, slice or boolean mask."""
+        return Detections(
+            self.xywh[index], self.scores[index], self.track_ids[index], self.roles[index], self.tags[index]
+        )
+
+    @property
+    def centers(self) -> np.ndarray:
+        """(N, 2) box centres."""
+        return self.xywh[:, :2] + self.xywh[:, 2:] / 2.0
+
+
+@dataclass(frozen=True)
+class LeaderState:
+    """The leader tracker's output on one frame (paper 5).
+
+    box: (x, y, w, h). psr: peak-to-sidelobe ratio of the translation response. lost: the
+    confidence fell below the threshold. heading: (dx, dy) averaged Farnebäck flow in px/frame,
+    or None before the first interval; magnitude its length.
+    """
+
+    box: tuple[float, float, float, float]
+    psr: float
+    lost: bool
+    heading: tuple[float, float] | None = None
+    magnitude: float | None = None
+
+
+@dataclass
+class FrameResult:
+    """Everything the pipeline knows about one frame; writers consume these as they come."""
+
+    frame: Frame
+    motion: MotionBox | None
+    detections: Detections
+    history: list[tuple[float, float, float, float]] = field(default_factory=list)
+    leader: LeaderState | None = None
