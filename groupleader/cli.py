@@ -2,15 +2,30 @@
 
 from __future__ import annotations
 
-import sys
-
 import click
 
 from groupleader import __version__
 from groupleader.errors import GroupleaderError
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """Turns the package's errors into one line on stderr and an exit status (2 bad input,
+    1 processing failure), so users never see a traceback unless they pass --debug."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except GroupleaderError as exc:
+            if (ctx.obj or {}).get("debug"):
+                raise
+            click.echo(f"error: {exc}", err=True)
+            ctx.exit(exc.exit_code)
+        except KeyboardInterrupt:
+            click.echo("interrupted: partial results are marked in params.json", err=True)
+            ctx.exit(130)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="groupleader")
 @click.option("--debug", is_flag=True, help="Show full tracebacks instead of one-line errors.")
 @click.pass_context
@@ -24,22 +39,124 @@ def cli(ctx: click.Context, debug: bool) -> None:
 # --- commands are added below this line, one function each -------------------------------
 
 
-def main() -> None:
-    """Console entry point: one-line errors with exit 2 (bad input) or 1 (processing failure)."""
-    debug = "--debug" in sys.argv[1:]
+def _overrides(pairs: tuple[str, ...]) -> dict[str, str]:
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or "." not in key:
+            raise click.BadParameter(f"expected STAGE.FIELD=VALUE, got {pair!r}", param_hint="--set")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def build_params(roles: str | None, state: str | None, sets: tuple[str, ...], params_file: str | None = None):
+    """AnalyzeParams from a params.json (optional), then --roles/--state, then --set overrides."""
+    import json
+
+    from groupleader.errors import InputError
+    from groupleader.params import AnalyzeParams
+
+    params = AnalyzeParams()
     try:
-        cli.main(standalone_mode=False)
-    except click.exceptions.Abort:
-        click.echo("Aborted.", err=True)
-        sys.exit(130)
-    except click.ClickException as exc:
-        exc.show()
-        sys.exit(exc.exit_code)
-    except GroupleaderError as exc:
-        if debug:
-            raise
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(exc.exit_code)
-    except KeyboardInterrupt:
-        click.echo("interrupted", err=True)
-        sys.exit(130)
+        if params_file:
+            try:
+                data = json.loads(open(params_file).read())
+            except (OSError, json.JSONDecodeError) as exc:
+                raise InputError(params_file, f"cannot read parameters ({exc})") from None
+            params = AnalyzeParams.from_dict(data.get("params", data))
+        flat = _overrides(sets)
+        if roles:
+            flat.setdefault("roles.mode", roles)
+        if state:
+            flat.setdefault("roles.state", state)
+        return params.with_overrides(flat)
+    except (KeyError, ValueError, TypeError) as exc:
+        raise click.BadParameter(str(exc).strip('"'), param_hint="--set") from None
+
+
+@cli.command()
+@click.argument("source", type=click.Path(path_type=str))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), help="Run folder [default: runs/<source name>].")
+@click.option("--roles", type=click.Choice(["paper", "exponential", "ours"]), help="Role logic [default: paper].")
+@click.option("--state", type=click.Choice(["auto", "transitory", "stationary"]),
+              help="Force the paper's Transitory/Stationary state [default: auto].")
+@click.option("--start", type=int, default=1, show_default=True, help="First frame (1-based).")
+@click.option("--end", type=int, default=None, help="Last frame (inclusive).")
+@click.option("--topic", help="MCAP image topic (needed when the log has several).")
+@click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE",
+              help="Override a parameter, e.g. --set hog.upscale=2 (see params.json for names).")
+@click.option("--params", "params_file", type=click.Path(dir_okay=False), help="Start from this params.json.")
+@click.option("--no-video", is_flag=True, help="Skip rendering annotated.mp4.")
+@click.option("--mcap-out", type=click.Path(dir_okay=False), help="Also write results as Foxglove annotations.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def analyze(source, out_dir, roles, state, start, end, topic, sets, params_file, no_video, mcap_out, quiet):
+    """Find people, decide roles, track the leader in SOURCE.
+
+    SOURCE is a video file, a folder of images (sorted by the number in their names), a MOT
+    sequence folder (with seqinfo.ini) or an MCAP robot log. Writes detections.csv, motion.csv,
+    leader.csv, params.json and annotated.mp4 into the run folder.
+    """
+    import time
+    from pathlib import Path
+
+    from groupleader.pipeline import analyze as run_analyze
+    from groupleader.sources import open_source
+
+    params = build_params(roles, state, sets, params_file)
+    src = open_source(source, start=start, end=end, topic=topic)
+    out = Path(out_dir) if out_dir else Path("runs") / src.name
+    began = time.perf_counter()
+    run_analyze(src, out_dir=out, params=params, render_video=not no_video, progress=not quiet,
+                mcap_out=Path(mcap_out) if mcap_out else None)
+    seconds = time.perf_counter() - began
+    import json
+
+    frames = json.loads((out / "params.json").read_text())["frames_processed"]
+    click.echo(f"{frames} frames in {seconds:.1f} s ({frames / max(seconds, 1e-9):.1f} frames/s) -> {out}")
+
+
+@cli.command()
+@click.argument("path", type=click.Path(path_type=str))
+def inspect(path):
+    """Describe a recording before analysing it.
+
+    For an MCAP log: every topic with its message type, encoding and count, and the time range
+    (the image topics are the ones `analyze --topic` accepts). For a video: frame count, size,
+    fps and duration. For an image folder or MOT sequence: image count and size.
+    """
+    from pathlib import Path
+
+    from groupleader.errors import InputError
+    from groupleader.mcap_read import mcap_info
+    from groupleader.sources import open_source
+
+    if Path(path).suffix.lower() == ".mcap":
+        info = mcap_info(path)
+        click.echo(f"{info['path']}: MCAP, profile {info['profile'] or '-'}, {info['size_bytes']} bytes, "
+                   f"{info['message_count']} messages" + ("" if info["indexed"] else ", not indexed"))
+        if info["truncated"]:
+            click.echo(f"  truncated: {info['truncated']}")
+        if info["start_ns"] is not None:
+            click.echo(f"  time: {info['start_ns'] / 1e9:.3f} .. {info['end_ns'] / 1e9:.3f} s "
+                       f"({info['duration_s']:.3f} s)")
+        for t in info["topics"]:
+            mark = "  [image]" if t["image"] else ""
+            click.echo(f"  {t['topic']}  {t['schema_name'] or '-'}  {t['message_encoding']}  {t['count']}{mark}")
+        return
+    src = open_source(path)
+    first = next(iter(src), None)
+    if first is None:
+        raise InputError(path, "no frame decodes")
+    h, w = first.image.shape[:2]
+    if src.kind == "video":
+        count = src.total_frames
+        duration = f"{count / src.fps:.2f} s" if count else "unknown"
+        click.echo(f"{src.path}: video, {count if count else 'unknown'} frames, {w}x{h}, "
+                   f"{src.fps:.3f} fps, duration {duration}")
+    else:
+        click.echo(f"{src.path}: image folder, {src.total_frames} images, {w}x{h} (first image)")
+
+
+def main() -> None:
+    """Console entry point (``groupleader`` and ``python -m groupleader``)."""
+    cli(obj={})

@@ -8,6 +8,7 @@ about group behavior of museum visitors: Leader detection and group tracking".
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from typing import Any
 
 
@@ -17,3 +18,243 @@ def to_dict(params: Any) -> dict[str, Any]:
 
 
 # --- stage parameters are added below this line, one dataclass each -----------------------
+
+
+@dataclass(frozen=True)
+class MotionParams:
+    """Three-frame differencing motion box (paper 4.1; Collins et al. [4], Verstraeten [31])."""
+
+    #: Grey-level difference counted as change. Verstraeten's motion detector uses 35 on 0-255.
+    threshold: int = 35
+    #: Side of the square erosion kernel applied to the AND mask to drop single-pixel noise
+    #: (Verstraeten erodes with a 2x2 kernel); 0 disables.
+    erode: int = 2
+    #: The standard-deviation test (4.1): "when a lot of motion is detected and is distributed
+    #: over the entire image, then standard deviation will be very high". ``"spatial"`` (default)
+    #: takes the paper's words literally: the spread sqrt(var_x + var_y) of the changed pixels'
+    #: coordinates, as a fraction of the frame diagonal (changes spread uniformly over a frame give
+    #: about 0.29). ``"intensity"`` is Verstraeten's code: the standard deviation of the 0/255 mask,
+    #: compared with ``max_deviation_intensity``.
+    deviation_mode: str = "spatial"
+    max_deviation_frac: float = 0.25
+    #: Verstraeten's max_deviation on the mask's grey-level standard deviation.
+    max_deviation_intensity: float = 20.0
+    #: Fewer changed pixels than this is no motion at all (Verstraeten's "number of changes" guard).
+    min_changed_pixels: int = 10
+    #: "assuming motion only occurs in a sequence of images larger than one" (4.1): a motion box
+    #: is reported only once motion has been seen on this many consecutive frames.
+    min_persistence: int = 2
+    #: Gaussian blur sigma applied to grey frames before differencing (0 = none, as in the paper).
+    blur_sigma: float = 0.0
+
+
+@dataclass(frozen=True)
+class DSSTParams:
+    """Leader tracker (paper 5.1): DSST, Danelljan et al., "Accurate scale estimation for robust
+    visual tracking", BMVC 2014 (the paper used dlib's ``correlation_tracker``)."""
+
+    # Translation filter.
+    padding: float = 1.0  # Danelljan 2014 s.4: patch = (1 + padding) x target; dlib: 1.4x
+    output_sigma_factor: float = 1.0 / 16.0  # Danelljan 2014: Gaussian sigma = target size / 16
+    regularization: float = 0.01  # lambda, Danelljan 2014; dlib regularizer_space = 0.001
+    learning_rate: float = 0.025  # eta, Danelljan 2014; dlib nu_space = 0.025
+    cell_size: int = 4  # HOG cell in chip pixels (fDSST, Danelljan 2017); dlib: FHOG cell 1
+    n_orientations: int = 9  # unsigned gradient-orientation bins (Dalal-Triggs HOG); dlib FHOG: 31 ch
+    max_chip_side: int = 64  # padded patch resampled to <= this many px per side; dlib: 64x64 chip
+    # Scale filter.
+    n_scales: int = 33  # S, Danelljan 2014; dlib: 32
+    scale_step: float = 1.02  # a, Danelljan 2014; dlib scale_pyramid_alpha = 1.02
+    scale_sigma_factor: float = 0.25  # Danelljan 2014: sigma = sqrt(S) / 4 scale steps
+    scale_regularization: float = 0.01  # lambda, Danelljan 2014; dlib regularizer_scale = 0.001
+    scale_learning_rate: float = 0.025  # eta, Danelljan 2014; dlib nu_scale = 0.025
+    scale_model_max_area: int = 512  # Danelljan 2014 code: scale samples resized to <= 512 px
+    # Losing and re-acquiring the leader (ours; the paper keeps dlib's tracker running).
+    psr_threshold: float = 4.0  # PSR below this = lost (Bolme et al. 2010 use 7 on raw pixels)
+    reinit_iou: float = 0.3  # a given leader box overlapping the tracked one less than this ...
+    reinit_frames: int = 5  # ... on this many consecutive frames re-initialises (0: never)
+
+
+@dataclass(frozen=True)
+class HeadingParams:
+    """Leader heading (paper 5.2): Farnebäck dense flow constrained to the leader's box."""
+
+    mode: str = "centroid"  # paper 5.2 option (c), chosen there; also "body" (a), "axis" (b)
+    interval: int = 25  # frames averaged, the paper's 25-frame sampling (4.2, 5.1)
+    margin: float = 0.1  # ROI = box grown by this fraction per side, so the flow sees context
+    torso_y: float = 0.4  # torso centroid height as a fraction of the box from its top (ours)
+    centroid_radius: int = 2  # "centroid" averages a (2r+1)^2 neighbourhood (ours; 0 = the pixel)
+    axis_width: int = 1  # "axis": columns either side of the central vertical axis (0 = one)
+    # cv2.calcOpticalFlowFarneback arguments (values of the OpenCV tutorial).
+    pyr_scale: float = 0.5
+    levels: int = 3
+    winsize: int = 15
+    iterations: int = 3
+    poly_n: int = 5
+    poly_sigma: float = 1.2
+
+
+@dataclass(frozen=True)
+class HOGParams:
+    """People detector (paper 3.2): OpenCV HOG + linear SVM (Dalal & Triggs 2005), then NMS.
+
+    The paper tuned its settings in "more than 30 training tests" (3.2) without listing them; ours
+    come from the same kind of search on the shared real sequences (benchmarks/README.md, "HOG
+    tuning"). Arguments of ``cv2.HOGDescriptor.detectMultiScale`` first, then our own steps.
+    """
+
+    win_stride: tuple[int, int] = (8, 8)  # detectMultiScale winStride; OpenCV peopledetect.cpp: (8, 8)
+    padding: tuple[int, int] = (8, 8)  # detectMultiScale padding; pyimagesearch people detector: (8, 8)
+    scale: float = 1.05  # pyramid step; OpenCV peopledetect.cpp and pyimagesearch: 1.05
+    hit_threshold: float = 0.0  # SVM margin a window needs; OpenCV default 0
+    group_threshold: int = 2  # OpenCV finalThreshold/groupThreshold: min hits per cluster; default 2
+    use_meanshift_grouping: bool = False  # OpenCV default: groupRectangles, not mean shift
+    # Our NMS after OpenCV's grouping (imutils/pyimagesearch people-detector recipe, overlap 0.65):
+    # a box goes when more than this share of its own area lies inside a better-scored box.
+    nms_overlap: float = 0.65
+    min_score: float = 0.0  # boxes scoring below this SVM margin are dropped after grouping (ours)
+    # Frame resize before detection, boxes mapped back; people shorter than ~96 px (the person
+    # inside the 128 px window) are missed at 1.0. shared/README: PETS needs ~1.5-2.
+    upscale: float = 1.0
+    max_width: int | None = None  # cap on the resized width (px) so big frames stay affordable
+    # Share (w, h) of the detection window the person fills: Dalal & Triggs (2005) train on
+    # 64x128 windows with 16 px margin on all four sides (32x96 person); boxes are shrunk about
+    # their centre to this so they compare with tight ground-truth boxes. (1, 1) = raw windows.
+    box_fraction: tuple[float, float] = (0.5, 0.75)
+
+
+@dataclass(frozen=True)
+class MatchingParams:
+    """Detection matching and accumulated differences (paper 3.2)."""
+
+    #: "The minimum distance between coordinates is assumed to be the same detection in both
+    #: frames" (3.2). We gate it: a match further than this many box heights is a new person.
+    max_distance: float = 0.75
+    #: Frames a person may go undetected and still be matched (the paper's "historical record of
+    #: detections", 6.6, drawn purple). 0 = match only against the previous frame, as in 3.2.
+    max_missed: int = 12
+    #: "The Accumulate Differences stage applies a threshold filter which prevents outrageous
+    #: values to sum up" (3.2): a per-frame change of width or height above this fraction of the
+    #: box's size is not added to the cumulative sums.
+    diff_threshold: float = 0.25
+    #: Past boxes kept per person for drawing (purple) and for the role logics.
+    history_length: int = 50
+
+
+@dataclass(frozen=True)
+class EvalParams:
+    """Evaluation against hand-labelled ground truth (paper 6.3, Table 2; beyond it, CLEAR MOT
+    and IDF1 as in seed 002 and the OTB success plot for the leader tracker)."""
+
+    #: A predicted box and a ground-truth box are the same person when their IoU reaches this
+    #: (PASCAL VOC / MOTChallenge 0.5; the paper compares boxes by eye in Fig. 8).
+    iou_threshold: float = 0.5
+    #: Keep every N-th ground-truth frame, counted among the labelled frames: the k-th labelled
+    #: frame (k = 1, 2, ...) is kept when (k - 1) % N == 0. Paper 6.3: "a sample is taken every x
+    #: frames" (x = 10, or 5 for Video 6).
+    sampling_rate: int = 1
+    #: IoU thresholds of the person-track MOT metrics: 0.5 (MOTChallenge) and 0.25 (seed 002).
+    mot_iou_thresholds: tuple[float, ...] = (0.5, 0.25)
+    #: Overlap thresholds of the leader tracker's success curve (OTB, Wu et al. 2013: 0..1, 21 steps).
+    success_steps: int = 21
+
+
+@dataclass(frozen=True)
+class RoleParams:
+    """Role logic (paper 4.2, Table 1; exponential motion 6.6)."""
+
+    #: Which logic assigns roles: ``paper`` (Table 1), ``exponential`` (6.6) or ``ours``.
+    mode: str = "paper"
+    #: ``auto`` decides Transitory vs Stationary from the opening frames (see ``state_frames``);
+    #: ``transitory`` / ``stationary`` force it (4.2).
+    state: str = "auto"
+    #: Opening frames looked at to decide the state; their roles are decided once it is known.
+    state_frames: int = 50
+    #: A person "moving from one place to another" (4.2) has moved this many of its own box
+    #: heights over the opening frames ...
+    state_moving: float = 0.3
+    #: ... and the video is Transitory when at least this share of the people seen there moved.
+    state_moving_share: float = 0.5
+    #: Potential group members are "detection boxes significantly close to each other" (Table 1):
+    #: the gap between two boxes is at most this many box heights (Hall's social distance, up to
+    #: ~2 m for ~1.7 m people, is about 1.2 heights; we take the personal-social boundary).
+    proximity: float = 0.75
+    #: The True Member filter (4.2) accepts a box overlapping a role-assigned box "or, failing
+    #: that", one whose gap to such a box is at most this many box heights.
+    true_member_distance: float = 0.5
+    #: "A 25 frame rate sampling is applied for detection and elimination of possible false
+    #: positives" (4.2): the activeness filter runs every this many frames (0 disables).
+    activeness_window: int = 25
+    #: A box attribute (Δx, Δy, x, y, tag) counts as changed when it moves by more than this (px).
+    activeness_tolerance: float = 0.0
+    #: 6.6: "The exponential analysis is made every 50 frames".
+    exponential_window: int = 50
+    #: Vote weight exp(-(age in frames) / tau) inside a window, so recent evidence counts
+    #: exponentially more; 0 gives the plain count ("the most targeted role", 6.6).
+    exponential_tau: float = 25.0
+
+
+@dataclass(frozen=True)
+class PipelineParams:
+    """How the stages are scheduled (ours; the paper runs every stage on every frame)."""
+
+    #: Run the leader tracker and heading (paper 5); off leaves leader.csv empty.
+    track_leader: bool = True
+
+
+@dataclass(frozen=True)
+class AnalyzeParams:
+    """Every parameter of ``groupleader analyze``, one field per stage; written to params.json."""
+
+    motion: MotionParams = MotionParams()
+    hog: HOGParams = HOGParams()
+    matching: MatchingParams = MatchingParams()
+    roles: RoleParams = RoleParams()
+    dsst: DSSTParams = DSSTParams()
+    heading: HeadingParams = HeadingParams()
+    pipeline: PipelineParams = PipelineParams()
+
+    def with_overrides(self, overrides: dict[str, Any]) -> AnalyzeParams:
+        """Copy with ``{"stage.field": value}`` overrides, e.g. ``{"hog.upscale": 2.0}``.
+
+        Values are coerced to the field's type (lists to tuples), so TOML and CLI strings work.
+        Unknown names raise ``KeyError`` naming the valid ones.
+        """
+        stages: dict[str, Any] = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for key, value in overrides.items():
+            stage_name, _, field_name = key.partition(".")
+            if stage_name not in stages:
+                raise KeyError(f"unknown parameter stage {stage_name!r} in {key!r}; stages: {', '.join(stages)}")
+            stage = stages[stage_name]
+            fields = {f.name: f for f in dataclasses.fields(stage)}
+            if field_name not in fields:
+                raise KeyError(f"unknown parameter {key!r}; {stage_name} has: {', '.join(fields)}")
+            current = getattr(stage, field_name)
+            stages[stage_name] = dataclasses.replace(stage, **{field_name: _coerce(value, current)})
+        return AnalyzeParams(**stages)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> AnalyzeParams:
+        """Inverse of :func:`to_dict` (as read back from params.json)."""
+        flat = {f"{stage}.{name}": value for stage, fields in data.items() for name, value in fields.items()}
+        return cls().with_overrides(flat)
+
+
+def _coerce(value: Any, current: Any) -> Any:
+    if isinstance(current, bool):
+        if isinstance(value, str):
+            lowered = value.strip().lower()
+            if lowered not in {"true", "false", "1", "0", "yes", "no"}:
+                raise ValueError(f"expected a boolean, got {value!r}")
+            return lowered in {"true", "1", "yes"}
+        return bool(value)
+    if isinstance(current, tuple):
+        if isinstance(value, str):
+            value = [v for v in value.replace("x", ",").split(",") if v.strip()]
+        return tuple(type(c)(v) for c, v in zip(current, value)) if len(value) == len(current) else tuple(value)
+    if current is None:
+        if value in (None, "", "none", "None"):
+            return None
+        return int(value) if str(value).lstrip("-").isdigit() else float(value)
+    if isinstance(current, (int, float, str)):
+        return type(current)(value)
+    return value

@@ -1,0 +1,247 @@
+"""Leader tracker benchmark: our DSST (groupleader.dsst) against dlib's correlation_tracker.
+
+For every ground-truth track of at least ``--min-length`` consecutive frames in the shared real
+sequences, both trackers start on the track's first box and follow it to its end, side by side in
+one run (each frame is decoded once). Metrics pool the tracked frames (all but the first) of a
+sequence / of all sequences:
+
+- success AUC: mean over 21 IoU thresholds 0, 0.05, .., 1 of the fraction of frames with IoU > t
+  (the OTB success plot's area);
+- precision@20: fraction of frames whose box centre is within 20 px of the ground truth;
+- mean IoU;
+- updates per second, timing only the ``update`` calls (dlib gets its RGB frame prepared outside
+  the timer, ours the BGR frame as the pipeline delivers it).
+
+Usage (from the repository root):
+
+    PYTHONPATH=. python benchmarks/tracker.py [--shared ../shared] [--readme benchmarks/README.md]
+
+With ``--readme`` the "## Leader tracker" section of that file is replaced by the results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from groupleader.dsst import DSSTTracker
+from groupleader.params import DSSTParams
+
+SEQUENCES = {
+    "pets09-s3mf1": "img",
+    "pets09-s2l1": "img1",
+    "tud-campus": "img1",
+    "tud-stadtmitte": "TUD-Stadtmitte.mp4",
+}
+THRESHOLDS = np.linspace(0.0, 1.0, 21)
+
+
+def frames(folder: Path, source: str):
+    """Yield (1-based index, BGR image) of an image folder or a video file."""
+    path = folder / source
+    if path.is_dir():
+        files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".jpg", ".png"))
+        for i, f in enumerate(files, start=1):
+            yield i, cv2.imread(str(f))
+    else:
+        cap = cv2.VideoCapture(str(path))
+        i = 0
+        while True:
+            ok, img = cap.read()
+            if not ok:
+                break
+            i += 1
+            yield i, img
+        cap.release()
+
+
+def gt_runs(gt_file: Path, n_frames: int, min_length: int) -> list[dict[int, np.ndarray]]:
+    """Runs of consecutive frames per ground-truth id, of >= min_length frames: frame -> box."""
+    rows = np.loadtxt(gt_file, delimiter=",", ndmin=2)
+    by_id: dict[int, dict[int, np.ndarray]] = defaultdict(dict)
+    for r in rows:
+        f = int(r[0])
+        if 1 <= f <= n_frames:
+            by_id[int(r[1])][f] = r[2:6].astype(float)
+    runs = []
+    for tid in sorted(by_id):
+        fr = sorted(by_id[tid])
+        start = 0
+        for k in range(1, len(fr) + 1):
+            if k == len(fr) or fr[k] != fr[k - 1] + 1:
+                if k - start >= min_length:
+                    runs.append({f: by_id[tid][f] for f in fr[start:k]})
+                start = k
+    return runs
+
+
+def iou(a, b) -> float:
+    ax, ay, aw, ah = a
+    bx, by, bw, bh = b
+    iw = max(0.0, min(ax + aw, bx + bw) - max(ax, bx))
+    ih = max(0.0, min(ay + ah, by + bh) - max(ay, by))
+    inter = iw * ih
+    union = aw * ah + bw * bh - inter
+    return inter / union if union > 0 else 0.0
+
+
+def centre_error(a, b) -> float:
+    return float(np.hypot(a[0] + a[2] / 2 - b[0] - b[2] / 2, a[1] + a[3] / 2 - b[1] - b[3] / 2))
+
+
+def count_frames(folder: Path, source: str) -> int:
+    path = folder / source
+    if path.is_dir():
+        return sum(1 for p in path.iterdir() if p.suffix.lower() in (".jpg", ".png"))
+    cap = cv2.VideoCapture(str(path))
+    n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    cap.release()
+    return n
+
+
+def run_sequence(folder: Path, source: str, *, min_length: int, params: DSSTParams, use_dlib: bool):
+    import dlib  # noqa: PLC0415  (bench extra only)
+
+    runs = gt_runs(folder / "gt" / "gt.txt", count_frames(folder, source), min_length)
+    starts = defaultdict(list)
+    for k, run in enumerate(runs):
+        starts[min(run)].append(k)
+    active: dict[int, tuple] = {}
+    out = {"ours": defaultdict(list), "dlib": defaultdict(list)}
+    for index, img in frames(folder, source):
+        rgb = cv2.cvtColor(img, cv2.COLOR_BGR2RGB) if use_dlib else None
+        for k in list(active):
+            run, ours, theirs = active[k]
+            if index not in run:
+                del active[k]
+                continue
+            gt = run[index]
+            t0 = time.perf_counter()
+            box, _ = ours.update(img)
+            out["ours"]["time"].append(time.perf_counter() - t0)
+            out["ours"]["iou"].append(iou(box, gt))
+            out["ours"]["err"].append(centre_error(box, gt))
+            if theirs is not None:
+                t0 = time.perf_counter()
+                theirs.update(rgb)
+                out["dlib"]["time"].append(time.perf_counter() - t0)
+                p = theirs.get_position()
+                dbox = (p.left(), p.top(), p.width(), p.height())
+                out["dlib"]["iou"].append(iou(dbox, gt))
+                out["dlib"]["err"].append(centre_error(dbox, gt))
+        for k in starts.get(index, []):
+            x, y, w, h = runs[k][index]
+            ours = DSSTTracker(params=params)
+            ours.init(img, (x, y, w, h))
+            theirs = None
+            if use_dlib:
+                theirs = dlib.correlation_tracker()
+                theirs.start_track(rgb, dlib.drectangle(x, y, x + w, y + h))
+            active[k] = (runs[k], ours, theirs)
+    return len(runs), out
+
+
+def metrics(res) -> dict[str, float]:
+    ious = np.asarray(res["iou"])
+    errs = np.asarray(res["err"])
+    if len(ious) == 0:
+        return {"auc": float("nan"), "p20": float("nan"), "miou": float("nan"), "ups": float("nan"), "n": 0}
+    return {
+        "auc": float(np.mean([(ious > t).mean() for t in THRESHOLDS])),
+        "p20": float((errs <= 20).mean()),
+        "miou": float(ious.mean()),
+        "ups": len(res["time"]) / max(sum(res["time"]), 1e-12),
+        "n": len(ious),
+    }
+
+
+def table(name: str, n_tracks: int, m: dict[str, dict]) -> str:
+    o, d = m["ours"], m.get("dlib")
+    lines = [f"**{name}** ({n_tracks} tracks, {o['n']} tracked frames)", "",
+             "| tracker | success AUC | precision@20px | mean IoU | updates/s |", "|---|---|---|---|---|"]
+    lines.append(f"| ours (groupleader.dsst) | {o['auc']:.3f} | {o['p20']:.3f} | {o['miou']:.3f} | {o['ups']:.0f} |")
+    if d and d["n"]:
+        lines.append(f"| dlib correlation_tracker | {d['auc']:.3f} | {d['p20']:.3f} | {d['miou']:.3f} | {d['ups']:.0f} |")
+        lines.append(f"| ours / dlib | {o['auc'] / d['auc']:.2f} | {o['p20'] / d['p20']:.2f} | "
+                     f"{o['miou'] / d['miou']:.2f} | {o['ups'] / d['ups']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def machine() -> str:
+    model = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} CPUs (nproc), {model}; Python {platform.python_version()}, OpenCV {cv2.__version__}"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--shared", default=str(Path(__file__).resolve().parents[1].parent / "shared"))
+    ap.add_argument("--min-length", type=int, default=50)
+    ap.add_argument("--no-dlib", action="store_true", help="ours only (quick tuning)")
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                    help="override a DSSTParams field, e.g. --set cell_size=2")
+    ap.add_argument("--readme", help="replace the '## Leader tracker' section of this markdown file")
+    args = ap.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        key, value = item.split("=", 1)
+        overrides[key] = type(getattr(DSSTParams(), key))(float(value) if "." in value else int(value))
+    params = DSSTParams(**overrides)
+    datasets = Path(args.shared) / "datasets"
+    if not datasets.is_dir():
+        print(f"no datasets at {datasets}", file=sys.stderr)
+        return 2
+    pooled = {"ours": defaultdict(list), "dlib": defaultdict(list)}
+    parts, total_tracks = [], 0
+    for name, source in SEQUENCES.items():
+        folder = datasets / name
+        if not folder.is_dir():
+            continue
+        n_tracks, res = run_sequence(folder, source, min_length=args.min_length, params=params,
+                                     use_dlib=not args.no_dlib)
+        total_tracks += n_tracks
+        for who in res:
+            for key, vals in res[who].items():
+                pooled[who][key].extend(vals)
+        parts.append(table(name, n_tracks, {w: metrics(r) for w, r in res.items()}))
+        print(parts[-1], flush=True)
+    parts.append(table("overall", total_tracks, {w: metrics(r) for w, r in pooled.items()}))
+    print(parts[-1])
+    if args.readme:
+        cmd = "PYTHONPATH=. python benchmarks/tracker.py" + "".join(f" --set {s}" for s in args.set)
+        section = ("## Leader tracker\n\n"
+                   "DSST (paper 5.1) against dlib's `correlation_tracker`, both started on the first box of "
+                   f"every ground-truth track of >= {args.min_length} consecutive frames and run to its end; "
+                   "metrics pool the tracked frames. Success AUC: mean over IoU thresholds 0..1 (21) of "
+                   "the fraction of frames above; precision: centre error <= 20 px; updates/s times only "
+                   "the update calls.\n\n"
+                   f"Command: `{cmd} --readme benchmarks/README.md`  \n"
+                   f"Machine: {machine()}  \nParams: `{params}`\n\n" + "\n".join(parts))
+        path = Path(args.readme)
+        text = path.read_text() if path.exists() else "# Benchmarks\n"
+        pattern = re.compile(r"^## Leader tracker\n.*?(?=^## |\Z)", re.S | re.M)
+        if pattern.search(text):
+            text = pattern.sub(lambda _: section + "\n", text)
+        else:
+            text = text.rstrip("\n") + "\n\n" + section
+        path.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

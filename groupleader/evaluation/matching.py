@@ -1,0 +1,114 @@
+"""One-to-one matching of predicted to ground-truth boxes by IoU (paper 6.3, Fig. 8).
+
+The paper pairs its detections with the labelled people by eye; we pair them by the Hungarian
+method on IoU, in the style of abewley/sort ``associate_detections_to_trackers``. Pairs below the
+threshold are forbidden, not merely discouraged: the assignment first maximises the number of
+pairs reaching the threshold, then their total IoU (py-motmetrics does the same with NaN
+distances), so a slightly better overlap can never cost a match.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+#: Cost of a forbidden pair; above the total cost of any allowed assignment (each <= 1).
+_FORBIDDEN = 1e6
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of every box in ``a`` (N, 4) with every box in ``b`` (M, 4), both ``x, y, w, h``:
+    (N, M) in [0, 1]."""
+    a = np.asarray(a, dtype=float).reshape(-1, 4)
+    b = np.asarray(b, dtype=float).reshape(-1, 4)
+    iw = np.minimum(a[:, None, 0] + a[:, None, 2], b[None, :, 0] + b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
+    ih = np.minimum(a[:, None, 1] + a[:, None, 3], b[None, :, 1] + b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
+    inter = np.clip(iw, 0, None) * np.clip(ih, 0, None)
+    union = (a[:, 2] * a[:, 3])[:, None] + (b[:, 2] * b[:, 3])[None, :] - inter
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(union > 0, inter / union, 0.0)
+
+
+def assign(iou: np.ndarray, *, iou_threshold: float = 0.5) -> np.ndarray:
+    """Rows/columns of the optimal pairs of an (N, M) IoU matrix with IoU >= threshold: (K, 2)."""
+    if iou.size == 0:
+        return np.zeros((0, 2), dtype=int)
+    allowed = iou >= iou_threshold
+    if not allowed.any():
+        return np.zeros((0, 2), dtype=int)
+    rows, cols = linear_sum_assignment(np.where(allowed, 1.0 - iou, _FORBIDDEN))
+    keep = allowed[rows, cols]
+    return np.stack([rows[keep], cols[keep]], axis=1).astype(int)
+
+
+def associate(pred_xywh: np.ndarray, gt_xywh: np.ndarray, *, iou_threshold: float = 0.5
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Match predicted boxes (N, 4) to ground-truth boxes (M, 4) one-to-one.
+
+    Returns ``(matches, unmatched_pred, unmatched_gt)``: matches (K, 2) int rows
+    ``[pred_index, gt_index]`` sorted by pred_index, and the indices (sorted) left over on
+    either side. An unmatched prediction is a false positive; an unmatched GT box a miss.
+    """
+    pred_xywh = np.asarray(pred_xywh, dtype=float).reshape(-1, 4)
+    gt_xywh = np.asarray(gt_xywh, dtype=float).reshape(-1, 4)
+    matches = assign(iou_matrix(pred_xywh, gt_xywh), iou_threshold=iou_threshold)
+    matches = matches[np.argsort(matches[:, 0], kind="stable")]
+    unmatched_pred = np.setdiff1d(np.arange(len(pred_xywh)), matches[:, 0])
+    unmatched_gt = np.setdiff1d(np.arange(len(gt_xywh)), matches[:, 1])
+    return matches, unmatched_pred, unmatched_gt
+
+
+def frame_slices(frame: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start/stop indices of each of ``frames`` in the sorted ``frame`` column: (F,), (F,)."""
+    return np.searchsorted(frame, frames, side="left"), np.searchsorted(frame, frames, side="right")
+
+
+@dataclass(frozen=True)
+class Pairing:
+    """Every predicted box on the evaluated frames and every GT box left unmatched, one row each.
+
+    frame: (K,). pred: (K,) row in the predictions, -1 for a missed GT box. gt: (K,) row in the
+    ground truth, -1 for a false positive. iou: (K,), 0 where unpaired. pred_role / true_role:
+    (K,) final role names, ``""`` on the missing side.
+    """
+
+    frame: np.ndarray
+    pred: np.ndarray
+    gt: np.ndarray
+    iou: np.ndarray
+    pred_role: np.ndarray
+    true_role: np.ndarray
+
+
+def pair_video(pred_frame: np.ndarray, pred_xywh: np.ndarray, pred_roles: np.ndarray,
+               gt_frame: np.ndarray, gt_xywh: np.ndarray, gt_roles: np.ndarray,
+               frames: np.ndarray, *, iou_threshold: float = 0.5) -> Pairing:
+    """:func:`associate` on each of ``frames`` (both inputs sorted by frame)."""
+    ps, pe = frame_slices(pred_frame, frames)
+    gs, ge = frame_slices(gt_frame, frames)
+    out_frame, out_pred, out_gt, out_iou = [], [], [], []
+    for f, a, b, c, d in zip(np.asarray(frames).tolist(), ps.tolist(), pe.tolist(), gs.tolist(), ge.tolist()):
+        n, m = b - a, d - c
+        if n == 0 and m == 0:
+            continue
+        iou = iou_matrix(pred_xywh[a:b], gt_xywh[c:d])
+        pairs = assign(iou, iou_threshold=iou_threshold)
+        gt_of = np.full(n, -1)
+        gt_of[pairs[:, 0]] = pairs[:, 1]
+        missed = np.setdiff1d(np.arange(m), pairs[:, 1])
+        out_frame.append(np.full(n + len(missed), f))
+        out_pred.append(np.concatenate([np.arange(a, b), np.full(len(missed), -1)]))
+        out_gt.append(np.concatenate([np.where(gt_of >= 0, gt_of + c, -1), missed + c]))
+        out_iou.append(np.concatenate([np.where(gt_of >= 0, iou[np.arange(n), np.maximum(gt_of, 0)] if m else 0.0, 0.0),
+                                       np.zeros(len(missed))]))
+    if not out_frame:
+        empty = np.zeros(0, dtype=int)
+        return Pairing(empty, empty, empty, np.zeros(0), np.zeros(0, dtype=object), np.zeros(0, dtype=object))
+    frame = np.concatenate(out_frame)
+    pred = np.concatenate(out_pred).astype(int)
+    gt = np.concatenate(out_gt).astype(int)
+    pred_role = np.where(pred >= 0, np.asarray(pred_roles, dtype=object)[np.maximum(pred, 0)] if len(pred_roles) else "", "")
+    true_role = np.where(gt >= 0, np.asarray(gt_roles, dtype=object)[np.maximum(gt, 0)] if len(gt_roles) else "", "")
+    return Pairing(frame, pred, gt, np.concatenate(out_iou), pred_role.astype(object), true_role.astype(object))

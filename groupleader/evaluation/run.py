@@ -1,0 +1,164 @@
+"""Run-folder readers: ``detections.csv`` (required), ``leader.csv`` and ``params.json`` (optional).
+
+Predicted roles ``potential-member`` and ``unassigned`` (still undecided when the frame was
+written) are scored as ``non-member``: the paper (6.3) wants anything not yet shown to belong to
+the group called a non-member, false positives included.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from groupleader.errors import InputError
+from groupleader.evaluation.gt import parse_number, csv_rows
+from groupleader.types import NON_MEMBER, POTENTIAL_MEMBER, ROLES, UNASSIGNED
+
+DETECTION_COLUMNS = ("frame", "track_id", "x", "y", "w", "h", "score", "role", "tag")
+LEADER_COLUMNS = ("frame", "x", "y", "w", "h", "psr", "lost", "heading_dx", "heading_dy", "magnitude")
+#: Predicted roles scored as non-member.
+UNDECIDED = (POTENTIAL_MEMBER, UNASSIGNED)
+
+
+def scored_role(role: str) -> str:
+    """The final role a predicted role is scored as."""
+    return NON_MEMBER if role in UNDECIDED else role
+
+
+@dataclass(frozen=True)
+class Predictions:
+    """Predicted people, sorted by frame. frame: (N,), track_ids: (N,) (-1 = unmatched),
+    xywh: (N, 4), roles: (N,) scored final roles, raw_roles: (N,) roles as written."""
+
+    path: Path
+    frame: np.ndarray
+    track_ids: np.ndarray
+    xywh: np.ndarray
+    roles: np.ndarray
+    raw_roles: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.frame)
+
+
+@dataclass(frozen=True)
+class LeaderTrack:
+    """leader.csv: frame (N,), xywh (N, 4), lost (N,) bool, heading (N, 2) (NaN when none)."""
+
+    path: Path
+    frame: np.ndarray
+    xywh: np.ndarray
+    lost: np.ndarray
+    heading: np.ndarray
+
+
+def _header(path: Path, rows, expected: tuple[str, ...]) -> dict[str, int]:
+    first = next(rows, None)
+    if first is None:
+        raise InputError(path, f"empty file; expected header {','.join(expected)}")
+    line, header = first
+    header = [h.lower() for h in header]
+    missing = [c for c in expected if c not in header]
+    if missing:
+        raise InputError(path, f"header lacks {', '.join(missing)}; expected {','.join(expected)}", line=line)
+    return {name: i for i, name in enumerate(header)}
+
+
+def read_detections(path: str | Path) -> Predictions:
+    """Read ``detections.csv`` (a file or the run folder holding it)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "detections.csv"
+    if not path.is_file():
+        raise InputError(path, "detections.csv not found (is this a run folder written by 'groupleader analyze'?)")
+    rows = csv_rows(path)
+    col = _header(path, rows, ("frame", "track_id", "x", "y", "w", "h", "role"))
+    width = len(col)
+    out = []
+    for line, f in rows:
+        if len(f) != width:
+            raise InputError(path, f"expected {width} fields, got {len(f)}", line=line)
+        frame = parse_number(f[col["frame"]], path, line, "frame", integer=True)
+        if frame < 1:
+            raise InputError(path, f"frame {frame} is before the first frame (frames are 1-based)", line=line)
+        tid = parse_number(f[col["track_id"]], path, line, "track_id", integer=True) if f[col["track_id"]] else -1
+        box = [parse_number(f[col[c]], path, line, c) for c in "xywh"]
+        if box[2] <= 0 or box[3] <= 0:
+            raise InputError(path, f"box has non-positive size {box[2]:g}x{box[3]:g}", line=line)
+        role = f[col["role"]]
+        if role not in ROLES:
+            raise InputError(path, f"unknown role {role!r}; expected one of {', '.join(ROLES)}", line=line)
+        out.append((frame, tid, *box, role))
+    frame = np.array([r[0] for r in out], dtype=int)
+    order = np.argsort(frame, kind="stable")
+    raw = np.array([r[6] for r in out], dtype=object)[order]
+    return Predictions(
+        path,
+        frame[order],
+        np.array([r[1] for r in out], dtype=int)[order],
+        np.array([r[2:6] for r in out], dtype=float).reshape(-1, 4)[order],
+        np.array([scored_role(r) for r in raw], dtype=object),
+        raw,
+    )
+
+
+def _flag(text: str, path: Path, line: int) -> bool:
+    t = text.strip().lower()
+    if t in ("1", "true", "yes", "1.0"):
+        return True
+    if t in ("0", "false", "no", "0.0", ""):
+        return False
+    raise InputError(path, f"lost must be 0/1 or true/false, got {text!r}", line=line)
+
+
+def read_leader(path: str | Path) -> LeaderTrack | None:
+    """Read ``leader.csv`` (file or run folder); None when the run has none."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "leader.csv"
+    if not path.is_file():
+        return None
+    rows = csv_rows(path)
+    col = _header(path, rows, ("frame", "x", "y", "w", "h"))
+    out = []
+    for line, f in rows:
+        if len(f) != len(col):
+            raise InputError(path, f"expected {len(col)} fields, got {len(f)}", line=line)
+        frame = parse_number(f[col["frame"]], path, line, "frame", integer=True)
+        if not f[col["x"]]:
+            continue  # no leader box on this frame
+        box = [parse_number(f[col[c]], path, line, c) for c in "xywh"]
+        lost = _flag(f[col["lost"]], path, line) if "lost" in col else False
+        heading = [math.nan, math.nan]
+        if "heading_dx" in col and "heading_dy" in col and f[col["heading_dx"]] and f[col["heading_dy"]]:
+            heading = [parse_number(f[col[c]], path, line, c) for c in ("heading_dx", "heading_dy")]
+        out.append((frame, *box, lost, *heading))
+    frame = np.array([r[0] for r in out], dtype=int)
+    order = np.argsort(frame, kind="stable")
+    return LeaderTrack(
+        path,
+        frame[order],
+        np.array([r[1:5] for r in out], dtype=float).reshape(-1, 4)[order],
+        np.array([r[5] for r in out], dtype=bool)[order],
+        np.array([r[6:8] for r in out], dtype=float).reshape(-1, 2)[order],
+    )
+
+
+def read_params(path: str | Path) -> dict | None:
+    """``params.json`` of a run folder as a dict; None when absent."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "params.json"
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise InputError(path, f"not valid JSON: {exc.msg}", line=exc.lineno) from None
+    if not isinstance(data, dict):
+        raise InputError(path, "params.json must hold a JSON object")
+    return data

@@ -1,0 +1,94 @@
+"""Motion box by three-frame differencing (paper 4.1).
+
+``|previous - next| AND |current - next|``, thresholded, eroded, and the bounding rectangle of
+all changed pixels; rejected when the changes are spread over the whole image (the
+standard-deviation test) and reported only once motion has persisted for more than one frame.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import cv2
+import numpy as np
+
+from groupleader.params import MotionParams
+from groupleader.types import MotionBox
+
+
+def to_gray(image: np.ndarray) -> np.ndarray:
+    """(H, W, 3) BGR or (H, W) grey uint8 -> (H, W) grey uint8."""
+    return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
+def difference_mask(previous: np.ndarray, current: np.ndarray, nxt: np.ndarray, *,
+                    threshold: int = 35, erode: int = 2) -> np.ndarray:
+    """Changed-pixel mask of three grey frames, (H, W) uint8 in {0, 255}.
+
+    Paper Fig. 2: (d) = |previous - next|, (e) = |current - next|, (f) = threshold(d AND e).
+    The AND of the two differences keeps what changed at the current frame and drops the
+    "ghost" left at the previous position (Collins et al.).
+    """
+    d1 = cv2.absdiff(previous, nxt)
+    d2 = cv2.absdiff(current, nxt)
+    both = cv2.bitwise_and(d1, d2)
+    _, mask = cv2.threshold(both, threshold, 255, cv2.THRESH_BINARY)
+    if erode > 0:
+        mask = cv2.erode(mask, np.ones((erode, erode), np.uint8))
+    return mask
+
+
+def motion_box(mask: np.ndarray, *, params: MotionParams = MotionParams()) -> MotionBox | None:
+    """Bounding rectangle of the changed pixels of ``mask`` (H, W), or None.
+
+    None when fewer than ``min_changed_pixels`` changed or when the standard-deviation test says
+    the changes are spread over the whole image (see :class:`MotionParams`).
+    """
+    ys, xs = np.nonzero(mask)
+    if len(xs) < params.min_changed_pixels:
+        return None
+    if params.deviation_mode == "spatial":
+        diagonal = float(np.hypot(*mask.shape))
+        spread = float(np.sqrt(xs.var() + ys.var()))
+        if spread > params.max_deviation_frac * diagonal:
+            return None
+    elif params.deviation_mode == "intensity":
+        if float(mask.std()) > params.max_deviation_intensity:
+            return None
+    else:
+        raise ValueError(f"unknown deviation_mode {params.deviation_mode!r}")
+    x0, y0 = int(xs.min()), int(ys.min())
+    return MotionBox(x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1)
+
+
+class MotionDetector:
+    """Stateful three-frame motion detector; call :meth:`update` once per frame, in order.
+
+    The motion box of frame t needs frame t+1 (the paper's *next*), so ``update(frame_t)``
+    returns the box of frame t-1, and :meth:`flush` returns the last one (always None: a last
+    frame has no next). The pipeline aligns them by frame index.
+    """
+
+    def __init__(self, *, params: MotionParams = MotionParams()):
+        self.params = params
+        self._grays: deque[np.ndarray] = deque(maxlen=3)
+        self._run = 0  # consecutive frames with raw motion
+
+    def update(self, image: np.ndarray) -> MotionBox | None:
+        """Add the next frame (H, W, 3) BGR; return the motion box of the frame before it."""
+        gray = to_gray(image)
+        if self.params.blur_sigma > 0:
+            gray = cv2.GaussianBlur(gray, (0, 0), self.params.blur_sigma)
+        if self._grays and self._grays[-1].shape != gray.shape:
+            # A size change breaks differencing: start over rather than compare unlike frames.
+            self._grays.clear()
+            self._run = 0
+        self._grays.append(gray)
+        if len(self._grays) < 3:
+            return None
+        previous, current, nxt = self._grays
+        mask = difference_mask(previous, current, nxt, threshold=self.params.threshold,
+                               erode=self.params.erode)
+        box = motion_box(mask, params=self.params)
+        self._run = self._run + 1 if box is not None else 0
+        return box if self._run >= self.params.min_persistence else None

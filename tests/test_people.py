@@ -1,0 +1,182 @@
+"""HOG people detector and NMS (paper 3.2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from groupleader.params import HOGParams
+from groupleader.people import PeopleDetector, non_max_suppression
+
+
+@pytest.fixture(scope="module")
+def shared_dir() -> Path:
+    path = Path(__file__).resolve().parents[1].parent / "shared"
+    if not (path / "datasets").is_dir():
+        pytest.skip(f"shared datasets not found at {path}")
+    return path
+
+
+def iou(a, b) -> np.ndarray:
+    """(N, M) IoU of xywh boxes."""
+    a, b = np.asarray(a, float).reshape(-1, 4), np.asarray(b, float).reshape(-1, 4)
+    iw = np.clip(np.minimum(a[:, None, 0] + a[:, None, 2], b[None, :, 0] + b[None, :, 2])
+                 - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
+    ih = np.clip(np.minimum(a[:, None, 1] + a[:, None, 3], b[None, :, 1] + b[None, :, 3])
+                 - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
+    inter = iw * ih
+    return inter / ((a[:, 2] * a[:, 3])[:, None] + (b[:, 2] * b[:, 3])[None] - inter)
+
+
+def gt_boxes(shared: Path, sequence: str, frame: int) -> np.ndarray:
+    rows = np.loadtxt(shared / "datasets" / sequence / "gt" / "gt.txt", delimiter=",", ndmin=2)
+    return rows[rows[:, 0] == frame, 2:6]
+
+
+def matched(det: np.ndarray, gt: np.ndarray, threshold: float = 0.5) -> int:
+    """Ground-truth boxes matched one-to-one (greedy on IoU is exact here: few, separated people)."""
+    if len(det) == 0 or len(gt) == 0:
+        return 0
+    m = iou(det, gt)
+    count = 0
+    while m.size and m.max() >= threshold:
+        i, j = np.unravel_index(np.argmax(m), m.shape)
+        m[i, :] = 0
+        m[:, j] = 0
+        count += 1
+    return count
+
+
+# --- non_max_suppression on hand-made boxes -----------------------------------------------
+
+
+def test_nms_hand_computed():
+    boxes = np.array(
+        [
+            [0, 0, 10, 10],  # 0: score 0.9
+            [1, 1, 10, 10],  # 1: 9*9/100 = 0.81 of it inside box 0 > 0.65 -> dropped
+            [5, 0, 10, 10],  # 2: 5*10/100 = 1/2 inside box 0 <= 0.65 -> kept
+            [20, 20, 4, 4],  # 3: best score, alone -> kept first
+            [2, 2, 4, 4],  # 4: all of it inside box 0 (IoU only 16/100) -> dropped
+        ],
+        dtype=float,
+    )
+    scores = np.array([0.9, 0.8, 0.7, 0.95, 0.5])
+    assert non_max_suppression(boxes, scores, 0.65).tolist() == [3, 0, 2]
+    # At overlap 0.4 box 2 (1/2 inside box 0) goes too; at 0.85 box 1 (0.81) survives.
+    assert non_max_suppression(boxes, scores, 0.4).tolist() == [3, 0]
+    assert non_max_suppression(boxes, scores, 0.85).tolist() == [3, 0, 1, 2]
+
+
+def test_nms_suppression_uses_the_kept_box_only():
+    boxes = np.array(
+        [
+            [0, 0, 10, 10],  # 0: best, kept
+            [2, 0, 10, 10],  # 1: 8*10/100 = 4/5 inside box 0 -> dropped
+            [10, 0, 2, 10],  # 2: all inside box 1, but box 1 is gone; touches box 0 at an edge only
+        ],
+        dtype=float,
+    )
+    assert non_max_suppression(boxes, np.array([3.0, 2.0, 1.0]), 0.65).tolist() == [0, 2]
+
+
+def test_nms_ties_keep_lower_index_and_empty_input():
+    same = np.array([[5, 5, 10, 20], [5, 5, 10, 20], [5, 5, 10, 20]], dtype=float)
+    assert non_max_suppression(same, np.ones(3), 0.65).tolist() == [0]
+    assert non_max_suppression(same[[2, 1]], np.ones(2), 0.65).tolist() == [0]
+    assert non_max_suppression(np.zeros((0, 4)), np.zeros(0), 0.65).tolist() == []
+
+
+def test_nms_rejects_mismatched_scores():
+    with pytest.raises(ValueError):
+        non_max_suppression(np.zeros((2, 4)), np.zeros(3), 0.5)
+
+
+# --- PeopleDetector on inputs with known answers -------------------------------------------
+
+
+def test_empty_and_too_small_images_give_empty_detections():
+    detector = PeopleDetector(params=HOGParams(upscale=2.0))
+    for shape in [(0, 0, 3), (10, 200, 3), (63, 31, 3)]:  # 63x31 * 2 = 126x62 < 128x64 window
+        out = detector.detect(np.zeros(shape, np.uint8))
+        assert len(out) == 0 and out.xywh.shape == (0, 4)
+    assert len(PeopleDetector(params=HOGParams(upscale=1.0)).detect(np.full((127, 300, 3), 128, np.uint8))) == 0
+    # Big enough but blank: nothing to find.
+    assert len(detector.detect(np.full((200, 200, 3), 128, np.uint8))) == 0
+
+
+def test_bad_image_raises():
+    with pytest.raises(ValueError, match="uint8"):
+        PeopleDetector().detect(np.zeros((200, 100), np.uint8))
+    with pytest.raises(ValueError, match="uint8"):
+        PeopleDetector().detect(np.zeros((200, 100, 3), np.float32))
+
+
+def test_finds_the_people_of_a_real_frame(shared_dir):
+    image = cv2.imread(str(shared_dir / "datasets" / "tud-campus" / "img1" / "000001.jpg"))
+    gt = gt_boxes(shared_dir, "tud-campus", 1)
+    out = PeopleDetector().detect(image)
+    assert out.xywh.shape[1] == 4 and np.all(np.diff(out.scores) <= 0)
+    assert matched(out.xywh, gt) >= 3  # of 6 GT people, most overlapping; observed 4
+
+
+def test_detection_is_deterministic(shared_dir):
+    image = cv2.imread(str(shared_dir / "datasets" / "tud-campus" / "img1" / "000010.jpg"))
+    a = PeopleDetector().detect(image)
+    b = PeopleDetector().detect(image)
+    assert np.array_equal(a.xywh, b.xywh) and np.array_equal(a.scores, b.scores)
+
+
+@pytest.fixture(scope="module")
+def small_person(shared_dir):
+    """A real person (tud-campus frame 1, id 3, 82x288 px) shrunk to 1/4 and pasted on grey.
+
+    Returns (image, expected tight box). 72 px tall is below the 96 px person of the 64x128
+    window, so only an upscaled frame can find it.
+    """
+    frame = cv2.imread(str(shared_dir / "datasets" / "tud-campus" / "img1" / "000001.jpg"))
+    x, y, w, h = 63, 153, 82, 288  # gt.txt row "1,3,63,153,82,288"
+    margin = 40  # keep some real surroundings: HOG was trained on people in context
+    crop = frame[max(0, y - margin) : y + h + margin, max(0, x - margin) : x + w + margin]
+    off_x, off_y = x - max(0, x - margin), y - max(0, y - margin)
+    crop = cv2.resize(crop, (crop.shape[1] // 4, crop.shape[0] // 4), interpolation=cv2.INTER_AREA)
+    canvas = np.full((240, 320, 3), 128, np.uint8)
+    px, py = 150, 60
+    canvas[py : py + crop.shape[0], px : px + crop.shape[1]] = crop
+    expected = np.array([px + off_x / 4, py + off_y / 4, w / 4, h / 4])
+    return canvas, expected
+
+
+def test_upscale_maps_boxes_back(small_person):
+    image, expected = small_person
+    found = PeopleDetector(params=HOGParams(upscale=2.0)).detect(image)
+    assert len(found) >= 1
+    assert iou(found.xywh, expected).max() >= 0.5
+    # The same person at full size on a canvas twice as big lands at twice the coordinates.
+    big = cv2.resize(image, (640, 480), interpolation=cv2.INTER_LINEAR)
+    at_one = PeopleDetector(params=HOGParams(upscale=1.0)).detect(big)
+    best = found.xywh[np.argmax(iou(found.xywh, expected)[:, 0])]
+    assert iou(at_one.xywh, best * 2).max() >= 0.9
+
+
+def test_max_width_caps_the_upscale(small_person):
+    image, expected = small_person  # 320 px wide: max_width 320 undoes upscale 2 -> too small
+    capped = PeopleDetector(params=HOGParams(upscale=2.0, max_width=320)).detect(image)
+    assert len(capped) == 0 or iou(capped.xywh, expected).max() < 0.5
+
+
+def test_detect_regions_matches_full_frame_inside_the_region(shared_dir):
+    image = cv2.imread(str(shared_dir / "datasets" / "tud-campus" / "img1" / "000001.jpg"))
+    detector = PeopleDetector()
+    full = detector.detect(image)
+    assert len(detector.detect_regions(image, [])) == 0
+    person = full.xywh[0]
+    region = detector.detect_regions(image, [tuple(person)])
+    assert len(region) >= 1
+    assert iou(region.xywh, person).max() >= 0.8
+    # Two identical regions: the merge NMS does not count anyone twice.
+    twice = detector.detect_regions(image, [tuple(person), tuple(person)])
+    assert np.array_equal(twice.xywh, region.xywh)
