@@ -131,14 +131,21 @@ def inspect(path):
     from groupleader.sources import open_source
 
     if Path(path).suffix.lower() == ".mcap":
-        info = mcap_info(path)
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # damage is printed below as a line of its own
+            info = mcap_info(path)
         click.echo(f"{info['path']}: MCAP, profile {info['profile'] or '-'}, {info['size_bytes']} bytes, "
                    f"{info['message_count']} messages" + ("" if info["indexed"] else ", not indexed"))
         if info["truncated"]:
             click.echo(f"  truncated: {info['truncated']}")
         if info["start_ns"] is not None:
+            from datetime import datetime, timezone
+
+            utc = datetime.fromtimestamp(info["start_ns"] / 1e9, tz=timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
             click.echo(f"  time: {info['start_ns'] / 1e9:.3f} .. {info['end_ns'] / 1e9:.3f} s "
-                       f"({info['duration_s']:.3f} s)")
+                       f"({info['duration_s']:.3f} s, starts {utc})")
         for t in info["topics"]:
             mark = "  [image]" if t["image"] else ""
             click.echo(f"  {t['topic']}  {t['schema_name'] or '-'}  {t['message_encoding']}  {t['count']}{mark}")
@@ -155,6 +162,79 @@ def inspect(path):
                    f"{src.fps:.3f} fps, duration {duration}")
     else:
         click.echo(f"{src.path}: image folder, {src.total_frames} images, {w}x{h} (first image)")
+
+
+from pathlib import Path as _Path  # noqa: E402  (evaluate/compare take paths)
+
+_EVAL_FORMATS = ("table", "md", "csv", "latex", "json")
+_PATH = click.Path(path_type=_Path)
+
+
+@cli.command()
+@click.argument("run_dir", required=False, type=_PATH)
+@click.option("--gt", type=_PATH, help="Ground truth: native CSV, MOT gt.txt (or sequence folder), CVAT video XML.")
+@click.option("--roles", "roles_file", type=_PATH, help="Roles of MOT ids (id,role[,first_frame,last_frame]).")
+@click.option("--manifest", type=_PATH, help="Dataset manifest (TOML): run or reuse analyze, one row per video.")
+@click.option("--runs", "runs_dir", type=_PATH, help="Run folders of a manifest [default: runs/<manifest name>].")
+@click.option("--roles-mode", type=click.Choice(["paper", "exponential", "ours"]), help="Role logic for analyze.")
+@click.option("--no-run", is_flag=True, help="With --manifest: only read existing runs, never analyze.")
+@click.option("--iou", type=click.FloatRange(0, 1, min_open=True), default=0.5, show_default=True,
+              help="IoU that makes a predicted and a labelled box the same person.")
+@click.option("--sampling-rate", type=click.IntRange(min=1), help="Keep every N-th labelled frame [default: 1].")
+@click.option("--total-frames", type=click.IntRange(min=1), help="Video length when params.json lacks it.")
+@click.option("--name", help="Row name [default: from the GT path].")
+@click.option("--format", "fmt", type=click.Choice(_EVAL_FORMATS), default="table", show_default=True)
+@click.option("--table", "which", type=click.Choice(["all", "table2", "detection", "roles", "confusion", "mot", "leader"]),
+              help="Which table [default: all; table2 for csv].")
+@click.option("--decimals", type=click.IntRange(0, 6), default=1, show_default=True, help="Digits of percentages.")
+@click.option("--figure", type=_PATH, help="Also write a PNG: accuracy bars and the confusion matrix.")
+@click.option("--out", type=_PATH, help="Write to this file instead of standard output.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bars or run messages.")
+def evaluate(run_dir, gt, roles_file, manifest, runs_dir, roles_mode, no_run, iou, sampling_rate, total_frames,
+             name, fmt, which, decimals, figure, out, quiet):
+    """Score a run folder against ground truth in the paper's Table 2 format (6.3), plus what
+    that accuracy hides (confusion, per-role P/R/F1, misses, MOT metrics, leader tracking).
+
+    Predicted potential-member/unassigned boxes count as non-member; a false positive's right
+    answer is non-member.
+    """
+    from groupleader.evaluation.commands import evaluate_command
+
+    log = None if quiet else (lambda msg: click.echo(msg, err=True))
+    text = evaluate_command(run_dir=run_dir, gt=gt, roles=roles_file, manifest=manifest, runs_dir=runs_dir,
+                            roles_mode=roles_mode, no_run=no_run, iou=iou, sampling_rate=sampling_rate,
+                            total_frames=total_frames, name=name, fmt=fmt, which=which, decimals=decimals,
+                            figure=figure, out=out, progress=not quiet, log=log)
+    if out is None:
+        click.echo(text, nl=False)
+
+
+@cli.command()
+@click.argument("run_dirs", nargs=-1, type=_PATH)
+@click.option("--gt", type=_PATH, help="Ground truth of the video the RUN_DIRs analysed.")
+@click.option("--roles", "roles_file", type=_PATH, help="Roles of MOT ids.")
+@click.option("--manifest", type=_PATH, help="Dataset manifest; each --runs-root holds <video name>/ run folders.")
+@click.option("--runs-root", "runs_roots", multiple=True, type=_PATH, help="Run folders of one variant (repeat).")
+@click.option("--label", "labels", multiple=True, help="Variant names, in order [default: folder names].")
+@click.option("--iou", type=click.FloatRange(0, 1, min_open=True), default=0.5, show_default=True)
+@click.option("--sampling-rate", type=click.IntRange(min=1), help="Keep every N-th labelled frame.")
+@click.option("--total-frames", type=click.IntRange(min=1), help="Video length when params.json lacks it.")
+@click.option("--name", help="Row name [default: from the GT path].")
+@click.option("--format", "fmt", type=click.Choice(_EVAL_FORMATS), default="table", show_default=True)
+@click.option("--decimals", type=click.IntRange(0, 6), default=1, show_default=True)
+@click.option("--figure", type=_PATH, help="Also write a PNG: grouped accuracy bars, confusion per variant.")
+@click.option("--out", type=_PATH, help="Write to this file instead of standard output.")
+def compare(run_dirs, gt, roles_file, manifest, runs_roots, labels, iou, sampling_rate, total_frames, name, fmt,
+            decimals, figure, out):
+    """Put variants side by side in Table 2's format, per video with both averages, the way the
+    paper's Tables 2 and 3 compare the original and the exponential role logic."""
+    from groupleader.evaluation.commands import compare_command
+
+    text = compare_command(run_dirs=run_dirs, gt=gt, roles=roles_file, manifest=manifest, runs_roots=runs_roots,
+                           labels=labels, iou=iou, sampling_rate=sampling_rate, total_frames=total_frames,
+                           name=name, fmt=fmt, decimals=decimals, figure=figure, out=out)
+    if out is None:
+        click.echo(text, nl=False)
 
 
 def main() -> None:

@@ -145,6 +145,7 @@ class DSSTTracker:
     ``init(image, box)`` learns the filters on the first frame; ``update(image)`` returns the new
     box ``(x, y, w, h)`` and the peak-to-sidelobe ratio of the translation response (higher =
     more confident; dlib's ``update`` returns the same quantity with its own feature scale).
+    ``psr`` holds the latest value (after ``init``: the filter's PSR on its training sample).
     """
 
     def __init__(self, *, params: DSSTParams = DSSTParams()):
@@ -241,6 +242,10 @@ class DSSTTracker:
         F, _ = self._translation_features(image, *self._center, self._scale)
         self._A = np.conj(self._G)[None] * F
         self._B = (F.real**2 + F.imag**2).sum(axis=0)
+        # PSR of the filter on its own training sample: the confidence reported for the init frame.
+        own = np.fft.irfft2((np.conj(self._A) * F).sum(axis=0) / (self._B + self.params.regularization),
+                            s=self._window.shape)
+        self.psr = psr(own, np.unravel_index(int(np.argmax(own)), own.shape), exclude=self._exclude)
         Fs = self._scale_features(image, *self._center, self._scale)
         self._As = np.conj(self._Gs)[:, None] * Fs
         self._Bs = (Fs.real**2 + Fs.imag**2).sum(axis=1)
@@ -263,7 +268,7 @@ class DSSTTracker:
         spec = (np.conj(self._A) * Z).sum(axis=0) / (self._B + p.regularization)
         coarse = np.fft.irfft2(spec, s=(ch, cw))
         r, c = np.unravel_index(int(np.argmax(coarse)), coarse.shape)
-        confidence = psr(coarse, (r, c), exclude=self._exclude)
+        confidence = self.psr = psr(coarse, (r, c), exclude=self._exclude)
         dy, dx = self._fine_peak(spec, (r, c))  # in cells
         self._center = np.array([fx + dx * p.cell_size * sx, fy + dy * p.cell_size * sy])
         # Scale: correlate the scale pyramid at the new position.

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import base64
 import json
+import struct
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -129,7 +130,8 @@ def _stream(path: Path, damage: list[str]) -> Iterator[Any]:
     with open(path, "rb") as f:
         exact = _ExactFile(f)
         records = StreamReader(exact, record_size_limit=2**32).records  # type: ignore[arg-type]
-        first = True
+        first, good = True, 0
+        size = path.stat().st_size
         while True:
             try:
                 record = next(records)
@@ -138,17 +140,17 @@ def _stream(path: Path, damage: list[str]) -> Iterator[Any]:
             except InvalidMagic:
                 if first:
                     raise InputError(path, "not an MCAP file (bad magic bytes)") from None
-                damage.append(f"bad closing magic at byte {exact.tell()}")
+                damage.append(f"bad closing magic after byte {good} of {size}")
                 return
             except EndOfFile:
                 if first:
                     raise InputError(path, "not an MCAP file (shorter than its magic bytes)") from None
-                damage.append(f"file ends inside a record at byte {exact.tell()}")
+                damage.append(f"file ends inside a record; the last complete one ends at byte {good} of {size}")
                 return
             except Exception as exc:  # noqa: BLE001 - anything past the last good record is damage
-                damage.append(f"{type(exc).__name__} ({exc}) at byte {exact.tell()}")
+                damage.append(f"{type(exc).__name__} ({exc}) after byte {good} of {size}")
                 return
-            first = False
+            first, good = False, exact.tell()
             yield record
 
 
@@ -157,7 +159,7 @@ def _scan(path: Path) -> _Scan:
     with open(path, "rb") as f:
         try:
             reader = SeekingReader(f)
-        except (InvalidMagic, EndOfFile):
+        except (InvalidMagic, EndOfFile, struct.error):
             raise InputError(path, "not an MCAP file (bad magic bytes)") from None
         try:
             summary = reader.get_summary()
@@ -408,7 +410,7 @@ def _in_log_time_order(path: Path, scan: _Scan, topic: str) -> Iterator[tuple[Sc
             schemas[record.id] = record
         elif isinstance(record, Channel):
             channels[record.id] = record
-        elif isinstance(record, Message) and record.channel_id in ids:
+        elif isinstance(record, Message) and record.channel_id in ids and record.channel_id in channels:
             channel = channels[record.channel_id]
             pending.setdefault(record.log_time, []).append((schemas.get(channel.schema_id), channel, record))
             while want is not None and pending.get(want[0]):
@@ -418,6 +420,20 @@ def _in_log_time_order(path: Path, scan: _Scan, topic: str) -> Iterator[tuple[Sc
                 want = next(expected, None)
         elif isinstance(record, Footer):
             break
+
+
+def _checked(path: Path, messages: Iterator) -> Iterator:
+    """Damage inside an indexed file (a chunk that does not decompress) as an InputError."""
+    read = 0
+    while True:
+        try:
+            item = next(messages)
+        except StopIteration:
+            return
+        except Exception as exc:  # noqa: BLE001 - mcap and its codecs raise many types
+            raise InputError(path, f"damaged after {read} messages of the topic: {type(exc).__name__}: {exc}") from None
+        read += 1
+        yield item
 
 
 def iter_mcap_frames(path: str | Path, *, topic: str | None = None, start: int = 1, end: int | None = None,
@@ -434,7 +450,8 @@ def iter_mcap_frames(path: str | Path, *, topic: str | None = None, start: int =
     _warn_truncated(path, scan)
     kind = IMAGE_SCHEMAS[chosen.schema_name]
     decoders = _Decoders(path)
-    for index, (schema, channel, message) in enumerate(_in_log_time_order(path, scan, chosen.topic), start=1):
+    for index, (schema, channel, message) in enumerate(_checked(path, _in_log_time_order(path, scan, chosen.topic)),
+                                                       start=1):
         if index < start:
             continue
         if end is not None and index > end:

@@ -169,29 +169,31 @@ class McapResultWriter:
         if self._closed:
             raise ValueError("McapResultWriter is closed")
         t = int(result.frame.time_ns)
-        stamp = timestamp_pb2.Timestamp(seconds=t // 1_000_000_000, nanos=t % 1_000_000_000)
+        stamp = divmod(t, 1_000_000_000)
         if self.write_images:
             ok, jpeg = cv2.imencode(".jpg", result.frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
             if not ok:
                 raise ValueError(f"frame {result.frame.index}: JPEG encoding failed")
-            image = self._image(timestamp=stamp, frame_id=self.frame_id, data=jpeg.tobytes(), format="jpeg")
+            image = self._image(frame_id=self.frame_id, data=jpeg.tobytes(), format="jpeg")
+            _set_time(image.timestamp, stamp)
             self._writer.write_message(self.image_topic, image, log_time=t, publish_time=t)
         message = self.annotations(result, stamp)
         self._writer.write_message(self.annotations_topic, message, log_time=t, publish_time=t)
         self.frames_written += 1
 
-    def annotations(self, result: FrameResult, stamp: timestamp_pb2.Timestamp | None = None) -> Any:
-        """The ``foxglove.ImageAnnotations`` message for one frame (see the module docstring)."""
+    def annotations(self, result: FrameResult, stamp: tuple[int, int] | None = None) -> Any:
+        """The ``foxglove.ImageAnnotations`` message for one frame (see the module docstring);
+        ``stamp`` is (seconds, nanoseconds), by default from ``frame.time_ns``."""
         if stamp is None:
-            t = int(result.frame.time_ns)
-            stamp = timestamp_pb2.Timestamp(seconds=t // 1_000_000_000, nanos=t % 1_000_000_000)
+            stamp = divmod(int(result.frame.time_ns), 1_000_000_000)
         message = self._annotations()
         det = result.detections
         for (x, y, w, h), role, track_id in zip(det.xywh, det.roles, det.track_ids):
             color = ROLE_COLORS.get(role, UNDECIDED_COLOR)
             self._polygon(message, stamp, _corners(x, y, w, h), LINE_LOOP, color)
-            label = message.texts.add(timestamp=stamp, text=f"{role} {track_id}" if track_id >= 0 else str(role),
+            label = message.texts.add(text=f"{role} {track_id}" if track_id >= 0 else str(role),
                                       font_size=self.font_size)
+            _set_time(label.timestamp, stamp)
             label.position.x, label.position.y = float(x), float(max(0.0, y - self.font_size - 2.0))
             _set_color(label.text_color, color)
             _set_color(label.background_color, LABEL_BACKGROUND)
@@ -206,7 +208,8 @@ class McapResultWriter:
         return message
 
     def _polygon(self, message: Any, stamp: Any, points: np.ndarray, kind: int, color: tuple) -> None:
-        annotation = message.points.add(timestamp=stamp, type=kind, thickness=self.line_thickness)
+        annotation = message.points.add(type=kind, thickness=self.line_thickness)
+        _set_time(annotation.timestamp, stamp)
         for px, py in points:
             annotation.points.add(x=float(px), y=float(py))
         _set_color(annotation.outline_color, color)
@@ -236,6 +239,11 @@ class McapResultWriter:
             self.close()
         else:
             self.abort()
+
+
+def _set_time(target: Any, stamp: tuple[int, int]) -> None:
+    # Field by field: the Timestamp class of this private pool is not timestamp_pb2's.
+    target.seconds, target.nanos = stamp
 
 
 def _set_color(target: Any, rgba: tuple) -> None:

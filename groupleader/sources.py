@@ -110,7 +110,7 @@ def open_source(path: str | Path, *, start: int = 1, end: int | None = None,
         raise InputError(path, "file is empty (0 bytes)")
     suffix = path.suffix.lower()
     if suffix == ".mcap":
-        return Source(path, "mcap", fps or DEFAULT_FPS, None, start, end, topic)
+        return _open_mcap(path, start=start, end=end, topic=topic, fps=fps)
     if suffix in IMAGE_SUFFIXES:
         raise InputError(path, "a single image is not a video; pass the folder that holds the frames")
     return _open_video(path, start=start, end=end, fps=fps)
@@ -139,7 +139,32 @@ def _open_folder(path: Path, *, start: int, end: int | None, fps: float | None) 
     return Source(path, "images", folder_fps or DEFAULT_FPS, len(images), start, end, images=images)
 
 
+def _open_mcap(path: Path, *, start: int, end: int | None, topic: str | None, fps: float | None) -> Source:
+    """An MCAP log: the image topic is chosen now, so a wrong --topic fails before any work."""
+    from groupleader.mcap_read import _resolve_topic, list_topics, mcap_info
+
+    chosen = _resolve_topic(path, list_topics(path), topic)
+    info = mcap_info(path)
+    if fps is None and chosen.count > 1 and info["duration_s"]:
+        fps = round((chosen.count - 1) / info["duration_s"], 6)
+    return Source(path, "mcap", fps or DEFAULT_FPS, chosen.count, start, end, chosen.topic)
+
+
+def _looks_like_text(path: Path) -> bool:
+    """True for a file whose first KiB is printable UTF-8 (ffmpeg would render it as a 'tty' video)."""
+    head = path.open("rb").read(1024)
+    if b"\0" in head:
+        return False
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return True
+
+
 def _open_video(path: Path, *, start: int, end: int | None, fps: float | None) -> Source:
+    if _looks_like_text(path):
+        raise InputError(path, "not a video OpenCV can read (the file is text)")
     cap = cv2.VideoCapture(str(path))
     try:
         if not cap.isOpened():

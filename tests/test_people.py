@@ -116,11 +116,16 @@ def test_bad_image_raises():
 
 
 def test_finds_the_people_of_a_real_frame(shared_dir):
-    image = cv2.imread(str(shared_dir / "datasets" / "tud-campus" / "img1" / "000001.jpg"))
-    gt = gt_boxes(shared_dir, "tud-campus", 1)
+    cap = cv2.VideoCapture(str(shared_dir / "datasets" / "tud-stadtmitte" / "TUD-Stadtmitte.mp4"))
+    ok, image = cap.read()  # video frame 1 = GT frame 1
+    cap.release()
+    assert ok
+    gt = gt_boxes(shared_dir, "tud-stadtmitte", 1)
     out = PeopleDetector().detect(image)
     assert out.xywh.shape[1] == 4 and np.all(np.diff(out.scores) <= 0)
-    assert matched(out.xywh, gt) >= 3  # of 6 GT people, most overlapping; observed 4
+    # 7 GT people, one half hidden behind another; 5 are matched at IoU >= 0.5 (observed at
+    # upscale 1.0 and 1.5), so 4 leaves a margin of one.
+    assert matched(out.xywh, gt) >= 4
 
 
 def test_detection_is_deterministic(shared_dir):

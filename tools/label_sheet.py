@@ -9,7 +9,9 @@ must not end up in the repository.
 Usage::
 
     python tools/label_sheet.py pets09-s3mf1 --step 5
-    python tools/label_sheet.py tud-stadtmitte --step 10 --first 60 --last 120   # a second look
+    python tools/label_sheet.py tud-stadtmitte --step 5 --first 76 --last 131 \
+        --crop 380,60,640,330 --scale 1.2 --cols 4 --per-sheet 12 --tag look3a   # a zoomed second look
+    python tools/label_sheet.py pets09-s2l1 --pairs   # world-distance check per pair of ids
 
 Sources: an image folder (frame k = k-th file in sorted order) or a video (frame k = k-th decoded
 frame, counting from 1), exactly as GT frame k.
@@ -39,6 +41,40 @@ def read_gt(path: Path) -> np.ndarray:
     """MOT gt.txt -> float array (N, 6): frame, id, x, y, w, h."""
     rows = np.loadtxt(path, delimiter=",", ndmin=2)
     return rows[:, :6]
+
+
+def pair_stats(path: Path, *, last: int, unit: float = 1.0) -> list[str]:
+    """Per pair of ids seen together: median and min ground-plane distance, frames within 1.5 m,
+    and mean cosine between their 7-frame displacements.  A check on what the sheets show
+    (MOT15 world_x/world_y columns, metres), never a labelling rule on its own."""
+    rows = np.loadtxt(path, delimiter=",", ndmin=2)
+    rows = rows[rows[:, 0] <= last]
+    if rows.shape[1] < 9:
+        return ["no world coordinates in this gt.txt"]
+    out = []
+    ids = np.unique(rows[:, 1]).astype(int)
+    frames = np.arange(1, last + 1)
+    pos = {}
+    for tid in ids:
+        d = rows[rows[:, 1] == tid]
+        p = np.full((last, 2), np.nan)
+        p[d[:, 0].astype(int) - 1] = d[:, 7:9] / unit
+        pos[tid] = p
+    for i, a in enumerate(ids):
+        for b in ids[i + 1 :]:
+            both = ~np.isnan(pos[a][:, 0]) & ~np.isnan(pos[b][:, 0])
+            if both.sum() < 10:
+                continue
+            dist = np.hypot(*(pos[a][both] - pos[b][both]).T)
+            va, vb = pos[a][7:] - pos[a][:-7], pos[b][7:] - pos[b][:-7]
+            ok = both[7:] & both[:-7]
+            na, nb = np.linalg.norm(va[ok], axis=1), np.linalg.norm(vb[ok], axis=1)
+            cos = float(np.mean((va[ok] * vb[ok]).sum(1) / (na * nb + 1e-9))) if ok.any() else float("nan")
+            near = frames[both][dist < 1.5]
+            span = f"{near.min()}..{near.max()}" if len(near) else "-"
+            out.append(f"{a}-{b}: {both.sum()} common frames, dist median {np.median(dist):.2f} "
+                       f"min {dist.min():.2f}, {len(near)} frames < 1.5 m [{span}], heading cos {cos:.2f}")
+    return out
 
 
 def id_colour(track_id: int) -> tuple[int, int, int]:
@@ -133,12 +169,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scale", type=float, default=0.75)
     ap.add_argument("--out", type=Path, default=Path("/tmp/labelsheets"))
     ap.add_argument("--tag", default="sheet", help="file name prefix (e.g. 'look2' for a second look)")
+    ap.add_argument("--pairs", action="store_true", help="print pairwise world-distance stats and exit")
     ap.add_argument("--crop", default=None, help="x0,y0,x1,y1 in frame pixels: zoom into a region")
     a = ap.parse_args(argv)
 
     src_name, imaged = SEQUENCES[a.seq]
     seq_dir = SHARED / a.seq
     last = min(a.last or imaged, imaged)
+    if a.pairs:
+        print("\n".join(pair_stats(seq_dir / "gt" / "gt.txt", last=last)))
+        return
     gt = read_gt(seq_dir / "gt" / "gt.txt")
     out = a.out / a.seq
     out.mkdir(parents=True, exist_ok=True)

@@ -29,6 +29,7 @@ _ONE = 1 << _SHIFT
 THIGH_SWING = 0.42
 KNEE_BEND = 0.55
 ARM_SWING = 0.30
+FORE_BEND = 0.20
 
 
 @dataclass(frozen=True)
@@ -177,7 +178,7 @@ def draw_labels(style: FigureStyle, pose: Pose) -> tuple[np.ndarray, int, int]:
         sx, sy = ox + side * (sh - 0.03 * h), y_shoulder + 0.035 * h
         swing = -d * ARM_SWING * amp * math.sin(pose.phase + i * math.pi)
         upper_a = swing + side * 0.10
-        fore_a = upper_a + d * 0.20 * amp + side * 0.02
+        fore_a = upper_a + d * FORE_BEND * amp + side * 0.02
         if side == d and g > 0:
             raised = side * 1.75
             upper_a = (1 - g) * upper_a + g * raised

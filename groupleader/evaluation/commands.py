@@ -1,0 +1,137 @@
+"""What ``groupleader evaluate`` and ``groupleader compare`` do; the click commands only parse.
+
+Outputs are written to a temporary name in the target folder and renamed, so a reader (or a
+LaTeX build) never sees half a table.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable, Sequence
+
+from groupleader.errors import InputError
+from groupleader.evaluation.gt import read_ground_truth
+from groupleader.evaluation.manifest import read_manifest
+from groupleader.evaluation.metrics import VideoEvaluation, evaluate_run
+from groupleader.evaluation.report import all_tables, compare_table, render, table2
+from groupleader.evaluation.report import confusion_table, detection_table, leader_table, mot_table, roles_table
+from groupleader.evaluation.runner import evaluate_manifest, evaluate_variants, unique_labels
+from groupleader.params import EvalParams
+
+_BUILDERS = {"table2": table2, "detection": detection_table, "roles": roles_table, "mot": mot_table,
+             "leader": leader_table, "confusion": confusion_table}
+
+
+def write_atomic(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a table is for sharing
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def _video_name(gt_path: Path, run_dir: Path | None = None) -> str:
+    """A row name: the MOT sequence folder for ``seq/gt/gt.txt``, else the GT file's stem."""
+    gt_path = Path(gt_path)
+    if gt_path.name == "gt.txt" and gt_path.parent.name == "gt":
+        return gt_path.parent.parent.name
+    if gt_path.name == "gt.txt" or gt_path.is_dir():
+        return (gt_path if gt_path.is_dir() else gt_path.parent).name
+    return gt_path.stem
+
+
+def select_tables(evals: Sequence[VideoEvaluation], which: str | None, fmt: str):
+    """The tables to show: ``which`` (a key of TABLES or ``all``); default all, Table 2 for CSV."""
+    which = which or ("table2" if fmt == "csv" else "all")
+    return all_tables(evals) if which == "all" else [_BUILDERS[which](evals)]
+
+
+def evaluate_command(*, run_dir: Path | None, gt: Path | None, roles: Path | None, manifest: Path | None,
+                     runs_dir: Path | None, roles_mode: str | None, no_run: bool, iou: float,
+                     sampling_rate: int | None, total_frames: int | None, name: str | None, fmt: str,
+                     which: str | None, decimals: int, figure: Path | None, out: Path | None, progress: bool,
+                     log: Callable[[str], None] | None = None) -> str:
+    """Evaluate one run (``run_dir`` + ``gt``) or a manifest; returns the rendered text (also
+    written to ``out`` when given)."""
+    params = EvalParams(iou_threshold=iou)
+    if manifest is not None:
+        if run_dir is not None or gt is not None:
+            raise InputError(manifest, "give either --manifest or RUN_DIR with --gt, not both")
+        m = read_manifest(manifest)
+        evals = evaluate_manifest(m, runs_dir=runs_dir, params=params, roles_mode=roles_mode,
+                                  sampling_rate=sampling_rate, progress=progress, run=not no_run, log=log)
+    else:
+        if run_dir is None or gt is None:
+            raise InputError(run_dir or ".", "evaluate needs RUN_DIR and --gt GT (or --manifest FILE)")
+        truth = read_ground_truth(gt, roles=roles)
+        ev = evaluate_run(run_dir, truth, params=dataclasses.replace(params, sampling_rate=sampling_rate or 1),
+                          name=name or _video_name(Path(gt)), total_frames=total_frames)
+        evals = [ev]
+    if log:
+        for ev in evals:
+            for warning in ev.warnings:
+                log(f"warning: {warning}")
+    text = render(select_tables(evals, which, fmt), fmt, decimals=decimals, evals=evals)
+    if figure is not None:
+        from groupleader.evaluation.figure import write_figure
+
+        write_figure(figure, {"": evals})
+    if out is not None:
+        write_atomic(out, text)
+    return text
+
+
+def compare_command(*, run_dirs: Sequence[Path], gt: Path | None, roles: Path | None, manifest: Path | None,
+                    runs_roots: Sequence[Path], labels: Sequence[str], iou: float, sampling_rate: int | None,
+                    total_frames: int | None, name: str | None, fmt: str, decimals: int, figure: Path | None,
+                    out: Path | None) -> str:
+    """Table 2's cells of several variants side by side (Tables 2 and 3 of the paper)."""
+    params = EvalParams(iou_threshold=iou)
+    if manifest is not None:
+        if run_dirs or gt is not None:
+            raise InputError(manifest, "give either --manifest with --runs-root, or RUN_DIRs with --gt")
+        if len(runs_roots) < 1:
+            raise InputError(manifest, "compare --manifest needs --runs-root for each variant")
+        if labels and len(labels) != len(runs_roots):
+            raise InputError(manifest, f"{len(labels)} --label for {len(runs_roots)} --runs-root")
+        variants = evaluate_variants(read_manifest(manifest), [Path(r) for r in runs_roots], params=params,
+                                     sampling_rate=sampling_rate, labels=labels or None)
+    else:
+        if gt is None or not run_dirs:
+            raise InputError(".", "compare needs RUN_DIRs and --gt GT (or --manifest with --runs-root)")
+        if labels and len(labels) != len(run_dirs):
+            raise InputError(gt, f"{len(labels)} --label for {len(run_dirs)} run folders")
+        truth = read_ground_truth(gt, roles=roles)
+        row = name or _video_name(Path(gt))
+        eparams = dataclasses.replace(params, sampling_rate=sampling_rate or 1)
+        names = list(labels) if labels else unique_labels([Path(r) for r in run_dirs])
+        variants = {label: [evaluate_run(r, truth, params=eparams, name=row, total_frames=total_frames)]
+                    for label, r in zip(names, run_dirs)}
+    if fmt == "json":
+        from groupleader.evaluation.report import render_json, table_records
+
+        table = compare_table(variants)
+        import json
+
+        doc = {"tables": {"compare": {"title": table.title, "rows": table_records(table), "notes": table.notes}},
+               "variants": {k: json.loads(render_json([table2(v)], v))["videos"] for k, v in variants.items()}}
+        text = json.dumps(doc, indent=2) + "\n"
+    else:
+        text = render([compare_table(variants)], fmt, decimals=decimals)
+    if figure is not None:
+        from groupleader.evaluation.figure import write_figure
+
+        write_figure(figure, variants)
+    if out is not None:
+        write_atomic(out, text)
+    return text

@@ -1,0 +1,127 @@
+"""Evaluate one run against its ground truth: Table 2's row (paper 6.3) and what it hides.
+
+Frames: Table 2 and the role scores use the *sample frames* (the labelled frames thinned by the
+sampling rate, :func:`~groupleader.evaluation.gt.sample_frames`); MOT and leader-tracker
+metrics use every labelled frame, since identity switches and tracker drift happen between
+samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from groupleader.evaluation.counting import accuracy, confusion, paper_counts, role_scores
+from groupleader.evaluation.gt import GroundTruth, sample_frames
+from groupleader.evaluation.leader import leader_scores
+from groupleader.evaluation.matching import pair_video
+from groupleader.evaluation.mot import clear_mot
+from groupleader.evaluation.run import LeaderTrack, Predictions, read_detections, read_leader, read_params
+from groupleader.params import EvalParams
+from groupleader.types import LEADER
+
+
+@dataclass(frozen=True)
+class VideoEvaluation:
+    """Everything measured on one video.
+
+    counts: Table 2 cells plus ``detection_boxes``. total_frames: from params.json
+    ``total_frames``, the caller, or else the last frame seen (``total_frames_known`` False).
+    sampling_rate: the effective "Sampling frame rate" = the labelled frames' median spacing x
+    the thinning rate. detection: gt_boxes, matched, missed, false_positives, leader_frames
+    (sample frames with a GT leader), leader_found (of those, frames where a predicted leader
+    box is matched to the GT leader) and leader_found_share. confusion: (4, 4) true x predicted
+    with ``none``. roles: per-role precision/recall/F1. mot: IoU threshold -> :func:`clear_mot`.
+    leader: :func:`leader_scores`.
+    """
+
+    name: str
+    total_frames: int
+    total_frames_known: bool
+    sampling_rate: int
+    sample_frames: int
+    counts: dict[str, int]
+    detection: dict[str, float]
+    confusion: pd.DataFrame
+    roles: pd.DataFrame
+    mot: dict[float, dict[str, float]]
+    leader: dict[str, float]
+    warnings: tuple[str, ...] = field(default=())
+
+    @property
+    def accuracy(self) -> float:
+        return accuracy(self.counts)
+
+
+def _spacing(frames: np.ndarray) -> int:
+    return int(np.median(np.diff(frames))) if len(frames) > 1 else 1
+
+
+def _unique_track_ids(ids: np.ndarray) -> np.ndarray:
+    """Boxes never matched to a track (id -1) each become their own one-frame track."""
+    ids = ids.copy()
+    loose = ids < 0
+    ids[loose] = ids.max(initial=0) + 1 + np.arange(int(loose.sum()))
+    return ids
+
+
+def evaluate(pred: Predictions, gt: GroundTruth, *, params: EvalParams = EvalParams(), name: str = "",
+             leader_track: LeaderTrack | None = None, total_frames: int | None = None) -> VideoEvaluation:
+    """Score predictions against ground truth (see the module docstring for the frames used)."""
+    frames = sample_frames(gt.frames, params.sampling_rate)
+    pairing = pair_video(pred.frame, pred.xywh, pred.roles, gt.frame, gt.xywh, gt.roles, frames,
+                         iou_threshold=params.iou_threshold)
+    boxes = pairing.pred >= 0
+    counts = paper_counts(pairing.pred_role[boxes], pairing.true_role[boxes])
+    conf = confusion(pairing.pred_role, pairing.true_role)
+    on_sample = np.isin(gt.frame, frames)
+    leader_frames = np.unique(gt.frame[on_sample & (gt.roles == LEADER)])
+    found = np.unique(pairing.frame[(pairing.pred_role == LEADER) & (pairing.true_role == LEADER)])
+    detection = {
+        "gt_boxes": int(on_sample.sum()),
+        "matched": int(((pairing.pred >= 0) & (pairing.gt >= 0)).sum()),
+        "missed": int((pairing.pred < 0).sum()),
+        "false_positives": int((pairing.gt < 0).sum()),
+        "leader_frames": int(len(leader_frames)),
+        "leader_found": int(len(found)),
+        "leader_found_share": len(found) / len(leader_frames) if len(leader_frames) else float("nan"),
+    }
+    warnings = list(gt.warnings)
+    mot: dict[float, dict[str, float]] = {}
+    if gt.has_ids or len(gt) == 0:
+        pred_ids = _unique_track_ids(pred.track_ids)
+        for thr in params.mot_iou_thresholds:
+            mot[thr] = clear_mot(gt.frame, gt.ids, gt.xywh, pred.frame, pred_ids, pred.xywh, gt.frames,
+                                 iou_threshold=thr)
+    else:
+        warnings.append(f"{gt.path}: ground truth has no person ids; MOT metrics skipped")
+    last = max(int(gt.frames.max(initial=0)), int(pred.frame.max(initial=0)))
+    return VideoEvaluation(
+        name=name,
+        total_frames=int(total_frames) if total_frames is not None else last,
+        total_frames_known=total_frames is not None,
+        sampling_rate=_spacing(gt.frames) * params.sampling_rate,
+        sample_frames=int(len(frames)),
+        counts=counts,
+        detection=detection,
+        confusion=conf,
+        roles=role_scores(conf),
+        mot=mot,
+        leader=leader_scores(gt, leader_track, success_steps=params.success_steps),
+        warnings=tuple(warnings),
+    )
+
+
+def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = EvalParams(), name: str | None = None,
+                 total_frames: int | None = None) -> VideoEvaluation:
+    """:func:`evaluate` a run folder. Total frames: params.json's ``total_frames`` (what analyze
+    decoded), else ``total_frames``, else the last frame seen."""
+    run_dir = Path(run_dir)
+    meta = read_params(run_dir) or {}
+    if isinstance(meta.get("total_frames"), int) and not isinstance(meta["total_frames"], bool):
+        total_frames = meta["total_frames"]
+    return evaluate(read_detections(run_dir), gt, params=params, name=name or run_dir.name,
+                    leader_track=read_leader(run_dir), total_frames=total_frames)

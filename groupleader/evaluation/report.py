@@ -1,0 +1,392 @@
+"""Tables of evaluations (DataFrames indexed by video, summary rows last) and their renderings.
+
+Like py-motmetrics ``compute_many(generate_overall=True)`` / ``render_summary``: the tables hold
+raw numbers (percentages as floats, fractions as fractions) and are formatted only when
+rendered, so CSV and JSON keep full precision. Table 2 ends with the paper's two averages (6.3):
+*General average* = mean of the videos' accuracies (videos without detection boxes are left out);
+*Actual average* = pooled over all boxes, its row holding the column totals.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from decimal import ROUND_HALF_UP, Decimal
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from groupleader.evaluation.counting import CELLS, role_scores
+from groupleader.evaluation.metrics import VideoEvaluation
+from groupleader.types import FINAL_ROLES
+
+TABLE2_COLUMNS = ("Total frames", "Sampling frame rate", "Sample frames", "Detection boxes", "Leader correct",
+                  "Leader incorrect", "Member correct", "Member incorrect", "Accuracy (%)")
+GENERAL, ACTUAL, OVERALL = "General average", "Actual average", "Overall"
+COMPARE_COLUMNS = ("Boxes", "LC", "LI", "MC", "MI", "Acc. (%)")
+FORMATS = ("table", "md", "csv", "latex", "json")
+TABLES = ("table2", "detection", "roles", "confusion", "mot", "leader")
+
+
+@dataclass
+class Table:
+    """A titled DataFrame; ``kinds`` says how each column is shown: ``int``, ``pct`` (already in
+    percent), ``ratio`` (fraction shown as percent), ``float3``, ``deg``. ``summary``: how many
+    trailing rows are summaries (a rule is drawn above them). ``groups``: column-group labels
+    (label, span) for side-by-side comparisons."""
+
+    key: str
+    title: str
+    df: pd.DataFrame
+    kinds: dict[str, str]
+    summary: int = 0
+    notes: list[str] = field(default_factory=list)
+    groups: list[tuple[str, int]] | None = None
+
+
+# --- building --------------------------------------------------------------------------------
+
+
+def table2(evals: Sequence[VideoEvaluation]) -> Table:
+    """The paper's Table 2 ("Categorization - Accuracy test") with both averages below."""
+    rows = {}
+    for ev in evals:
+        c = ev.counts
+        rows[ev.name] = [ev.total_frames, ev.sampling_rate, ev.sample_frames, c["detection_boxes"],
+                         *(c[k] for k in CELLS), ev.accuracy]
+    df = pd.DataFrame.from_dict(rows, orient="index", columns=list(TABLE2_COLUMNS), dtype=float)
+    accs = df["Accuracy (%)"].dropna()
+    general = [np.nan] * 8 + [accs.mean() if len(accs) else np.nan]
+    totals = df[list(TABLE2_COLUMNS[:-1])].sum()
+    totals["Sampling frame rate"] = np.nan
+    boxes = totals["Detection boxes"]
+    pooled = 100.0 * (totals["Leader correct"] + totals["Member correct"]) / boxes if boxes else np.nan
+    df.loc[GENERAL] = general
+    df.loc[ACTUAL] = [*totals.tolist(), pooled]
+    df.index.name = "Test name"
+    notes = ["Accuracy = (Leader correct + Member correct) / Detection boxes (paper 6.3); a false positive's "
+             "right answer is non-member; predicted potential-member/unassigned count as non-member.",
+             "General average: mean of the videos' accuracies. Actual average: pooled over all detection boxes."]
+    unknown = [ev.name for ev in evals if not ev.total_frames_known]
+    if unknown:
+        notes.append("Total frames not recorded (last frame seen used) for: " + ", ".join(unknown))
+    kinds = {c: "int" for c in TABLE2_COLUMNS[:-1]} | {"Accuracy (%)": "pct"}
+    return Table("table2", "Categorization - Accuracy test", df, kinds, summary=2, notes=notes)
+
+
+def _pooled_confusion(evals: Sequence[VideoEvaluation]) -> pd.DataFrame:
+    total = sum((ev.confusion for ev in evals[1:]), evals[0].confusion.copy()) if evals else None
+    return total
+
+
+def _detection_frame(evals: Sequence[VideoEvaluation]) -> pd.DataFrame:
+    def row(det: dict, roles: pd.DataFrame) -> list[float]:
+        share = det["leader_found"] / det["leader_frames"] if det["leader_frames"] else np.nan
+        out = [det["gt_boxes"], det["matched"], det["missed"], det["false_positives"], det["leader_frames"],
+               det["leader_found"], share]
+        for role in FINAL_ROLES:
+            out += [roles.loc[role, "precision"], roles.loc[role, "recall"], roles.loc[role, "f1"]]
+        return out
+
+    names = ["GT boxes", "Matched", "Missed GT", "False positives", "Leader frames", "Leader found",
+             "Leader found (%)"]
+    for role in FINAL_ROLES:
+        label = role.capitalize()
+        names += [f"{label} P (%)", f"{label} R (%)", f"{label} F1 (%)"]
+    rows = {ev.name: row(ev.detection, ev.roles) for ev in evals}
+    if evals:
+        keys = ("gt_boxes", "matched", "missed", "false_positives", "leader_frames", "leader_found")
+        det = {k: sum(ev.detection[k] for ev in evals) for k in keys}
+        rows[OVERALL] = row(det, role_scores(_pooled_confusion(evals)))
+    df = pd.DataFrame.from_dict(rows, orient="index", columns=names, dtype=float)
+    df.index.name = "Test name"
+    return df
+
+
+def detection_table(evals: Sequence[VideoEvaluation]) -> Table:
+    """What Table 2 hides about detection: misses, false positives, sample frames whose leader is found."""
+    df = _detection_frame(evals).iloc[:, :7]
+    kinds = {n: ("ratio" if "%" in n else "int") for n in df.columns}
+    notes = ["On the sample frames. Missed GT people are in no cell of Table 2. Leader found: sample frames "
+             "whose GT leader is matched by a box predicted leader."]
+    return Table("detection", "Detection beyond Table 2", df, kinds, summary=1 if evals else 0, notes=notes)
+
+
+def roles_table(evals: Sequence[VideoEvaluation]) -> Table:
+    """Per-role precision, recall, F1 (percent) on the sample frames."""
+    df = _detection_frame(evals).iloc[:, 7:]
+    notes = ["P/R count detection errors: a false positive predicted as r lowers r's precision, a missed person "
+             "of role r lowers r's recall."]
+    return Table("roles", "Per-role precision, recall, F1", df, {n: "ratio" for n in df.columns},
+                 summary=1 if evals else 0, notes=notes)
+
+
+def _mot_pool(dicts: list[dict]) -> dict:
+    keys = ("num_objects", "num_predictions", "num_matches", "num_misses", "num_false_positives", "num_switches",
+            "idtp")
+    s = {k: sum(d[k] for d in dicts) for k in keys}
+    motp_sum = sum(d["motp"] * d["num_matches"] for d in dicts if d["num_matches"])
+    n, h = s["num_objects"], s["num_predictions"]
+    return s | {"mota": 1 - (s["num_misses"] + s["num_false_positives"] + s["num_switches"]) / n if n else np.nan,
+                "motp": motp_sum / s["num_matches"] if s["num_matches"] else np.nan,
+                "idf1": 2 * s["idtp"] / (n + h) if n + h else np.nan}
+
+
+def mot_table(evals: Sequence[VideoEvaluation]) -> Table:
+    """MOTA, MOTP (mean 1 - IoU), IDF1, ID switches, FP, misses at each IoU threshold."""
+    thresholds = sorted({t for ev in evals for t in ev.mot}, reverse=True)
+    names = [f"{m}@{t:g}" for t in thresholds for m in ("MOTA", "MOTP", "IDF1", "IDSW", "FP", "FN")]
+    kinds = {n: {"MOTA": "ratio", "MOTP": "float3", "IDF1": "ratio"}.get(n.split("@")[0], "int") for n in names}
+
+    def row(per: dict) -> list[float]:
+        out = []
+        for t in thresholds:
+            d = per.get(t)
+            out += ([d["mota"], d["motp"], d["idf1"], d["num_switches"], d["num_false_positives"], d["num_misses"]]
+                    if d else [np.nan] * 6)
+        return out
+
+    rows = {ev.name: row(ev.mot) for ev in evals}
+    with_mot = [ev for ev in evals if ev.mot]
+    if with_mot:
+        rows[OVERALL] = row({t: _mot_pool([ev.mot[t] for ev in with_mot if t in ev.mot]) for t in thresholds})
+    df = pd.DataFrame.from_dict(rows, orient="index", columns=names, dtype=float)
+    df.index.name = "Test name"
+    notes = ["Person tracks on every labelled frame (CLEAR MOT, Bernardin & Stiefelhagen 2008; IDF1, Ristani et "
+             "al. 2016). MOTP is the mean 1 - IoU of matched pairs (0 is perfect), as in seed 002 and py-motmetrics."]
+    return Table("mot", "Person tracking (MOT metrics)", df, kinds, summary=1 if with_mot else 0, notes=notes)
+
+
+def leader_table(evals: Sequence[VideoEvaluation]) -> Table:
+    """Leader-tracker overlap (success at 0.5, AUC) and heading error."""
+    names = ["Leader frames", "Mean IoU", "Success@0.5 (%)", "Success AUC (%)", "Heading frames",
+             "Heading error mean (deg)", "Heading error median (deg)"]
+    keys = ("leader_frames", "mean_iou", "success_50", "success_auc", "heading_frames", "heading_error_mean",
+            "heading_error_median")
+    rows = {ev.name: [ev.leader[k] for k in keys] for ev in evals}
+    scored = [ev.leader for ev in evals if ev.leader["leader_frames"]]
+    if scored:
+        n = sum(d["leader_frames"] for d in scored)
+        hd = [d for d in scored if d["heading_frames"]]
+        nh = sum(d["heading_frames"] for d in hd)
+        rows[OVERALL] = [n, *(sum(d[k] * d["leader_frames"] for d in scored) / n for k in keys[1:4]), nh,
+                         sum(d["heading_error_mean"] * d["heading_frames"] for d in hd) / nh if nh else np.nan, np.nan]
+    df = pd.DataFrame.from_dict(rows, orient="index", columns=names, dtype=float)
+    df.index.name = "Test name"
+    kinds = dict(zip(names, ("int", "float3", "ratio", "ratio", "int", "deg", "deg")))
+    notes = ["Labelled frames with a GT leader from the tracker's first box on; lost or absent boxes overlap 0. "
+             "Success AUC: mean success rate over IoU thresholds 0..1 (OTB)."]
+    return Table("leader", "Leader tracker", df, kinds, summary=1 if scored else 0, notes=notes)
+
+
+def confusion_table(evals: Sequence[VideoEvaluation]) -> Table:
+    """Pooled true x predicted role counts; ``none`` row = false positives, column = missed."""
+    df = _pooled_confusion(evals) if evals else pd.DataFrame()
+    df = df.copy().astype(float)
+    df.index.name = "true \\ predicted"
+    return Table("confusion", "Role confusion, all videos (rows true, columns predicted)", df,
+                 {c: "int" for c in df.columns}, notes=["none row: false positives; none column: missed GT people."])
+
+
+def all_tables(evals: Sequence[VideoEvaluation]) -> list[Table]:
+    tables = [table2(evals), detection_table(evals), roles_table(evals), confusion_table(evals)]
+    if any(ev.mot for ev in evals):
+        tables.append(mot_table(evals))
+    if any(ev.leader["leader_frames"] for ev in evals):
+        tables.append(leader_table(evals))
+    return tables
+
+
+def compare_table(variants: dict[str, Sequence[VideoEvaluation]]) -> Table:
+    """Table 2's cells of several variants side by side per video (as Tables 2 and 3 compare),
+    with both averages, and each later variant's accuracy change against the first."""
+    cols = ["Detection boxes", "Leader correct", "Leader incorrect", "Member correct", "Member incorrect",
+            "Accuracy (%)"]
+    labels = list(variants)
+    parts, groups, kinds = [], [], {}
+    for k, label in enumerate(labels):
+        t = table2(variants[label]).df[cols].copy()
+        t.columns = list(COMPARE_COLUMNS)
+        if k:
+            base = parts[0][(labels[0], "Acc. (%)")]
+            t["Change (pp)"] = t["Acc. (%)"] - base.reindex(t.index)
+        t.columns = pd.MultiIndex.from_tuples([(label, c) for c in t.columns])
+        parts.append(t)
+        groups.append((label, len(t.columns)))
+        kinds |= {col: ("pct" if col[1] in ("Acc. (%)", "Change (pp)") else "int") for col in t.columns}
+    df = pd.concat(parts, axis=1)
+    order = [i for i in df.index if i not in (GENERAL, ACTUAL)] + [GENERAL, ACTUAL]
+    df = df.loc[order]
+    df.index.name = "Test name"
+    return Table("compare", "Categorization - Accuracy test, variants compared", df, kinds, summary=2, groups=groups,
+                 notes=["Boxes: detection boxes; LC/LI: leader correct/incorrect; MC/MI: member correct/incorrect; "
+                        "Acc.: accuracy (paper 6.3). Change (pp): accuracy minus that of " + labels[0] + "."])
+
+
+# --- rendering -------------------------------------------------------------------------------
+
+
+def _half_up(value: float, decimals: int) -> str:
+    """Round half away from zero (the paper's 62.5 % -> 63 %), not Python's round-half-even."""
+    q = Decimal(1).scaleb(-decimals)
+    return str(Decimal(repr(float(value))).quantize(q, rounding=ROUND_HALF_UP))
+
+
+def format_cell(value, kind: str, decimals: int) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    if kind == "int":
+        return str(int(round(value)))
+    if kind == "pct":
+        return _half_up(value, decimals)
+    if kind == "ratio":
+        return _half_up(100.0 * value, decimals)
+    if kind == "deg":
+        return _half_up(value, 1)
+    return _half_up(value, 3)
+
+
+def _label(col) -> str:
+    return " ".join(str(c) for c in col) if isinstance(col, tuple) else str(col)
+
+
+def _cells(table: Table, decimals: int) -> tuple[list[str], list[list[str]]]:
+    header = [table.df.index.name or ""] + [_label(c) for c in table.df.columns]
+    body = [[str(idx)] + [format_cell(v, table.kinds.get(c, "float3"), decimals) for c, v in row.items()]
+            for idx, row in table.df.iterrows()]
+    return header, body
+
+
+def render_text(table: Table, decimals: int = 1) -> str:
+    header, body = _cells(table, decimals)
+    widths = [max(len(r[i]) for r in [header, *body]) for i in range(len(header))]
+    fmt = lambda r: "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))  # noqa: E731
+    rule = "-" * len(fmt(header))
+    lines = [table.title, rule, fmt(header), rule]
+    n = len(body) - table.summary
+    lines += [fmt(r) for r in body[:n]]
+    if table.summary:
+        lines.append(rule)
+        lines += [fmt(r) for r in body[n:]]
+    lines.append(rule)
+    lines += table.notes
+    return "\n".join(lines) + "\n"
+
+
+def render_markdown(table: Table, decimals: int = 1) -> str:
+    header, body = _cells(table, decimals)
+    esc = lambda s: s.replace("|", "\\|")  # noqa: E731
+    lines = [f"**{table.title}**", "", "| " + " | ".join(map(esc, header)) + " |",
+             "|" + "|".join([":---"] + ["---:"] * (len(header) - 1)) + "|"]
+    n = len(body) - table.summary
+    for i, r in enumerate(body):
+        cells = [esc(c) for c in r]
+        if i >= n:
+            cells[0] = f"*{cells[0]}*"
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [""] + [f"{note}" for note in table.notes]
+    return "\n".join(lines) + "\n"
+
+
+_LATEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
+          "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}"}
+
+
+def latex_escape(text: str) -> str:
+    return "".join(_LATEX.get(ch, ch) for ch in text)
+
+
+def render_latex(table: Table, decimals: int = 1, *, label: str | None = None) -> str:
+    """A booktabs ``table`` environment ready to paste (needs ``\\usepackage{booktabs}``)."""
+    header, body = _cells(table, decimals)
+    if table.groups:
+        header = [header[0]] + [_label(c[1]) for c in table.df.columns]
+    lines = [r"\begin{table}[t]", r"\centering", r"\caption{" + latex_escape(table.title) + "}",
+             r"\label{" + (label or f"tab:{table.key}") + "}",
+             r"\begin{tabular}{l" + "r" * (len(header) - 1) + "}", r"\toprule"]
+    if table.groups:
+        start, spans, rules = 2, [""], []
+        for name, span in table.groups:
+            spans.append(rf"\multicolumn{{{span}}}{{c}}{{{latex_escape(name)}}}")
+            rules.append(rf"\cmidrule(lr){{{start}-{start + span - 1}}}")
+            start += span
+        lines += [" & ".join(spans) + r" \\", " ".join(rules)]
+    lines.append(" & ".join(latex_escape(h) for h in header) + r" \\")
+    lines.append(r"\midrule")
+    n = len(body) - table.summary
+    for i, r in enumerate(body):
+        if i == n and table.summary:
+            lines.append(r"\midrule")
+        lines.append(" & ".join(latex_escape(c) for c in r) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    if table.notes:
+        lines.append(r"\par\smallskip\footnotesize " + latex_escape(" ".join(table.notes)))
+    lines.append(r"\end{table}")
+    return "\n".join(lines) + "\n"
+
+
+def render_csv(table: Table) -> str:
+    """Raw numbers, full precision (percent columns in percent, ratio columns as fractions)."""
+    df = table.df.copy()
+    df.columns = [_label(c) for c in df.columns]
+    for c in df.columns:
+        kind = table.kinds.get(c) or next((v for k, v in table.kinds.items() if _label(k) == c), "")
+        if kind == "int":
+            df[c] = df[c].astype("Int64")
+    buf = io.StringIO()
+    df.to_csv(buf, lineterminator="\n")
+    return buf.getvalue()
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return None if math.isnan(value) else float(value)
+    return value
+
+
+def table_records(table: Table) -> list[dict]:
+    """Rows as dicts of raw numbers (counts as ints, missing as None)."""
+    def value(c, v):
+        v = _jsonable(v)
+        return int(v) if v is not None and table.kinds.get(c) == "int" else v
+
+    return [{(table.df.index.name or "name"): str(idx)} | {_label(c): value(c, v) for c, v in row.items()}
+            for idx, row in table.df.iterrows()]
+
+
+def render_json(tables: Sequence[Table], evals: Sequence[VideoEvaluation] = ()) -> str:
+    """All tables as records, plus each video's full results (confusion matrices included)."""
+    doc = {"tables": {t.key: {"title": t.title, "rows": table_records(t), "notes": t.notes} for t in tables}}
+    if evals:
+        doc["videos"] = {
+            ev.name: _jsonable({"total_frames": ev.total_frames, "total_frames_known": ev.total_frames_known,
+                                "sampling_rate": ev.sampling_rate, "sample_frames": ev.sample_frames,
+                                "counts": ev.counts, "accuracy": ev.accuracy, "detection": ev.detection,
+                                "confusion": ev.confusion.to_dict(orient="index"),
+                                "roles": ev.roles.to_dict(orient="index"),
+                                "mot": {f"{t:g}": d for t, d in ev.mot.items()}, "leader": ev.leader,
+                                "warnings": list(ev.warnings)})
+            for ev in evals}
+    return json.dumps(doc, indent=2, sort_keys=False, allow_nan=False) + "\n"
+
+
+def render(tables: Sequence[Table], fmt: str = "table", *, decimals: int = 1,
+           evals: Sequence[VideoEvaluation] = ()) -> str:
+    """Render tables in ``fmt`` (:data:`FORMATS`); CSV sections are separated by ``# title`` lines."""
+    if fmt == "json":
+        return render_json(tables, evals)
+    if fmt == "csv":
+        if len(tables) == 1:
+            return render_csv(tables[0])
+        return "\n".join(f"# {t.title}\n" + render_csv(t) for t in tables)
+    one = {"table": render_text, "md": render_markdown, "latex": render_latex}[fmt]
+    return "\n".join(one(t, decimals) for t in tables)

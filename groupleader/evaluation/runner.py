@@ -1,0 +1,129 @@
+"""Evaluate whole datasets: run (or reuse) ``analyze`` for each manifest video, then score it.
+
+A run is reused when ``out_dir/detections.csv`` exists and the ``"params"`` entry of
+``out_dir/params.json`` equals the parameters that would be used now, so changing a manifest
+override or ``--roles-mode`` re-runs exactly the videos it affects.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from groupleader.errors import InputError
+from groupleader.evaluation.gt import read_ground_truth
+from groupleader.evaluation.manifest import Manifest, VideoSpec
+from groupleader.evaluation.metrics import VideoEvaluation, evaluate_run
+from groupleader.evaluation.run import read_params
+from groupleader.params import EvalParams
+
+
+def overrides_for(video: VideoSpec, *, roles_mode: str | None = None) -> dict[str, Any]:
+    """Analyze overrides of a video: its ``params``, then ``state`` (as ``roles.state``), then the
+    command line's ``roles_mode`` (as ``roles.mode``); later ones win."""
+    out = dict(video.params)
+    if video.state is not None:
+        out["roles.state"] = video.state
+    if roles_mode is not None:
+        out["roles.mode"] = roles_mode
+    return out
+
+
+def build_params(overrides: dict[str, Any]):
+    """``AnalyzeParams`` with overrides (imported lazily: the pipeline is optional here)."""
+    from groupleader.params import AnalyzeParams
+
+    return AnalyzeParams().with_overrides(overrides)
+
+
+def load_analyze() -> Callable[..., Path]:
+    from groupleader.pipeline import analyze
+
+    return analyze
+
+
+def _as_json(value: Any) -> Any:
+    return json.loads(json.dumps(value))
+
+
+def can_reuse(out_dir: Path, params) -> bool:
+    """True when ``out_dir`` holds detections made with exactly ``params``."""
+    from groupleader.params import to_dict
+
+    if not (out_dir / "detections.csv").is_file():
+        return False
+    meta = read_params(out_dir)
+    return meta is not None and meta.get("params") == _as_json(to_dict(params))
+
+
+def run_params(video: VideoSpec, *, roles_mode: str | None = None, where: Path | None = None):
+    """The AnalyzeParams a manifest video is analysed with; a bad override is an InputError."""
+    try:
+        return build_params(overrides_for(video, roles_mode=roles_mode))
+    except (KeyError, ValueError, TypeError) as exc:
+        raise InputError(where or video.source, f"video {video.name!r}: {str(exc).strip(chr(34))}") from None
+
+
+def ensure_run(video: VideoSpec, out_dir: Path, *, params, progress: bool = True, force: bool = False
+               ) -> tuple[Path, bool]:
+    """Run analyze on ``video`` into ``out_dir`` unless a run with ``params`` is there:
+    (out_dir, reused)."""
+    if not force and can_reuse(out_dir, params):
+        return out_dir, True
+    out_dir.mkdir(parents=True, exist_ok=True)
+    load_analyze()(video.source, out_dir=out_dir, params=params, render_video=False, progress=progress)
+    return out_dir, False
+
+
+def default_runs_dir(manifest: Manifest) -> Path:
+    return Path("runs") / manifest.name
+
+
+def evaluate_video(video: VideoSpec, run_dir: Path, *, params: EvalParams = EvalParams(),
+                   sampling_rate: int | None = None) -> VideoEvaluation:
+    """Score one manifest video's run folder (sampling rate: the argument, else the manifest's)."""
+    gt = read_ground_truth(video.gt, roles=video.roles)
+    rate = sampling_rate if sampling_rate is not None else video.sampling_rate
+    return evaluate_run(run_dir, gt, params=dataclasses.replace(params, sampling_rate=rate), name=video.name,
+                        total_frames=video.total_frames)
+
+
+def evaluate_manifest(manifest: Manifest, *, runs_dir: Path | None = None, params: EvalParams = EvalParams(),
+                      roles_mode: str | None = None, sampling_rate: int | None = None, progress: bool = True,
+                      run: bool = True, log: Callable[[str], None] | None = None) -> list[VideoEvaluation]:
+    """Run or reuse analyze for every video (``run=False``: only read existing runs) and score
+    them; runs go to ``runs_dir/<video name>`` (default ``runs/<manifest name>/``)."""
+    runs_dir = Path(runs_dir) if runs_dir is not None else default_runs_dir(manifest)
+    out = []
+    for video in manifest.videos:
+        run_dir = runs_dir / video.name
+        if run:
+            params_used = run_params(video, roles_mode=roles_mode, where=manifest.path)
+            _, reused = ensure_run(video, run_dir, params=params_used, progress=progress)
+            if log:
+                log(f"{video.name}: {'reused' if reused else 'analyzed'} {run_dir}")
+        elif not (run_dir / "detections.csv").is_file():
+            raise InputError(run_dir, f"no run of video {video.name!r} (detections.csv missing)")
+        out.append(evaluate_video(video, run_dir, params=params, sampling_rate=sampling_rate))
+    return out
+
+
+def evaluate_variants(manifest: Manifest, runs_roots: Sequence[Path], *, params: EvalParams = EvalParams(),
+                      sampling_rate: int | None = None, labels: Sequence[str] | None = None
+                      ) -> dict[str, list[VideoEvaluation]]:
+    """Score existing runs ``root/<video name>`` of each root (for ``compare``), keyed by label."""
+    labels = list(labels) if labels else unique_labels(runs_roots)
+    return {label: evaluate_manifest(manifest, runs_dir=root, params=params, sampling_rate=sampling_rate, run=False)
+            for label, root in zip(labels, runs_roots)}
+
+
+def unique_labels(paths: Sequence[Path]) -> list[str]:
+    """Short distinct labels for run folders: their names, or more of their path when those clash."""
+    paths = [Path(p).resolve() for p in paths]
+    for depth in range(1, 1 + max(len(p.parts) for p in paths)):
+        labels = ["/".join(p.parts[-depth:]) for p in paths]
+        if len(set(labels)) == len(labels):
+            return labels
+    return [str(p) for p in paths]

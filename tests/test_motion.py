@@ -1,0 +1,66 @@
+"""Three-frame differencing (paper 4.1) on synthetic frames whose motion box is known to the pixel."""
+
+import numpy as np
+
+from groupleader.motion import MotionDetector, difference_mask, motion_box
+from groupleader.params import MotionParams
+
+
+def frame_with_square(x, y, size=20, shape=(120, 160)):
+    img = np.full(shape + (3,), 40, np.uint8)
+    img[y:y + size, x:x + size] = 220
+    return img
+
+
+def test_and_of_differences_keeps_current_position_only():
+    # A square at x=10, 40, 70 in previous/current/next: |prev-next| marks 10..30 and 70..90,
+    # |cur-next| marks 40..60 and 70..90; their AND is the square's *next* position, 70..89.
+    prev, cur, nxt = (frame_with_square(x, 50)[:, :, 0] for x in (10, 40, 70))
+    mask = difference_mask(prev, cur, nxt, threshold=35, erode=0)
+    ys, xs = np.nonzero(mask)
+    assert (xs.min(), xs.max(), ys.min(), ys.max()) == (70, 89, 50, 69)
+
+
+def test_motion_box_is_bounding_rectangle_of_changed_pixels():
+    mask = np.zeros((100, 100), np.uint8)
+    mask[10:20, 30:35] = 255
+    mask[50, 60] = 255
+    box = motion_box(mask, params=MotionParams(min_changed_pixels=1))
+    assert (box.x, box.y, box.w, box.h) == (30, 10, 31, 41)
+
+
+def test_spread_over_whole_image_is_rejected_by_standard_deviation():
+    rng = np.random.default_rng(0)
+    mask = ((rng.random((200, 200)) > 0.9) * 255).astype(np.uint8)  # changes everywhere
+    assert motion_box(mask) is None
+    local = np.zeros((200, 200), np.uint8)
+    local[90:110, 90:110] = 255
+    assert motion_box(local) is not None
+    # Verstraeten's variant: the grey-level std of a mask with 10% changes is 255*0.3 = 76.5 > 20.
+    assert motion_box(mask, params=MotionParams(deviation_mode="intensity")) is None
+
+
+def test_motion_must_persist_more_than_one_frame():
+    # A single jump (one changed frame) yields raw motion on one triple only: never reported.
+    det = MotionDetector(params=MotionParams(erode=0))
+    still = frame_with_square(10, 50)
+    outputs = [det.update(img) for img in [still, still, still, frame_with_square(40, 50), still, still]]
+    assert outputs == [None] * 6
+    moving = MotionDetector(params=MotionParams(erode=0))
+    boxes = [moving.update(frame_with_square(10 + 25 * k, 50)) for k in range(6)]
+    assert boxes[:3] == [None, None, None]  # two frames to fill, then the first motion is not enough
+    assert boxes[3] is not None
+    # Frames k=1,2,3 hold the square at x=35, 60, 85 (no overlap): the AND is the next square.
+    b = boxes[3]
+    assert (b.x, b.y, b.w, b.h) == (85, 50, 20, 20)
+
+
+def test_static_scene_has_no_motion_and_erosion_removes_single_pixels():
+    det = MotionDetector()
+    img = frame_with_square(10, 10)
+    assert all(det.update(img) is None for _ in range(5))
+    noisy = [img.copy() for _ in range(3)]
+    noisy[1][5, 5] = 255
+    noisy[2][5, 5] = 0
+    mask = difference_mask(*(n[:, :, 0] for n in noisy), threshold=35, erode=2)
+    assert mask.max() == 0
