@@ -146,10 +146,14 @@ def trials() -> dict[str, dict]:
     # Stage 1: how much upscale the small PETS people need, and what it costs on TUD.
     for up in (1.0, 1.25, 1.5, 1.75, 2.0):
         add(f"up{up}", upscale=up)
-    # Stage 2: one argument at a time around scale 1.05 / upscale 1.5.
-    base["upscale"] = 1.5
-    for sc in (1.03, 1.1, 1.15, 1.2):
+    # Stage 2: one argument at a time around scale 1.1 / upscale 1.5 (half the pyramid levels of
+    # 1.05, so the 2 cores can afford the grid; stage 1 has the 1.05 trials).
+    base.update(scale=1.1, upscale=1.5)
+    add("s1.1-up1.5")
+    for sc in (1.15, 1.2):
         add(f"scale{sc}", scale=sc)
+    for up in (1.0, 1.25, 1.75, 2.0):
+        add(f"s1.1-up{up}", upscale=up)
     add("stride4", win_stride=(4, 4))
     add("pad0", padding=(0, 0))
     add("pad16", padding=(16, 16))
@@ -163,12 +167,7 @@ def trials() -> dict[str, dict]:
     add("raw-window", box_fraction=(1.0, 1.0))
     add("box0.55x0.8", box_fraction=(0.55, 0.8))
     add("box0.45x0.7", box_fraction=(0.45, 0.7))
-    # Stage 3: cheaper pyramids with more upscale, and combinations.
-    for up in (1.25, 1.75, 2.0):
-        add(f"scale1.1-up{up}", scale=1.1, upscale=up)
-    add("scale1.1-hit0.25", scale=1.1, hit_threshold=0.25)
-    add("scale1.1-group1", scale=1.1, group_threshold=1)
-    add("scale1.1-stride4", scale=1.1, win_stride=(4, 4))
+    add("scale1.03", scale=1.03)
     return grid
 
 

@@ -126,8 +126,9 @@ def run_sequence(folder: Path, source: str, *, min_length: int, params: DSSTPara
                 continue
             gt = run[index]
             t0 = time.perf_counter()
-            box, _ = ours.update(img)
+            box, confidence = ours.update(img)
             out["ours"]["time"].append(time.perf_counter() - t0)
+            out["ours"]["psr"].append(confidence)
             out["ours"]["iou"].append(iou(box, gt))
             out["ours"]["err"].append(centre_error(box, gt))
             if theirs is not None:

@@ -14,8 +14,10 @@ Differences from dlib (``dlib/image_processing/correlation_tracker.h``), which u
 of 1.4x the box (aspect stretched), 31-channel FHOG at cell size 1 plus grey, an exp(-d/3)
 target, lambda 0.001 and 32 scales of 23x23 chips: we keep the chip's aspect ratio, pool
 gradient-orientation histograms in 4x4 cells (as fDSST, Danelljan et al. TPAMI 2017) plus grey,
-use the paper's Gaussian target, lambda 0.01 and 33 scales, and interpolate both peaks. All
-parameters are in :class:`groupleader.params.DSSTParams`.
+use the paper's Gaussian target, lambda 0.01 and 33 scales, interpolate both peaks, and correlate
+a second time at the estimate (``refine_steps``) for sub-pixel accuracy. All parameters are in
+:class:`groupleader.params.DSSTParams`. Known limit: like the paper's method, the scale filter
+under-reacts to changes below about half a step (1%/frame), which then lag.
 """
 
 from __future__ import annotations
@@ -158,8 +160,8 @@ class DSSTTracker:
         cs = p.cell_size
         self._base = np.array([w, h], float)  # target size at scale 1
         pad = self._base * (1.0 + p.padding)
-        # Chip resolution: the padded patch shrunk (never enlarged past 1:1 beyond 2 cells) so its
-        # longer side fits max_chip_side; aspect kept.
+        # Chip resolution: the padded patch shrunk (never enlarged) so its longer side fits
+        # max_chip_side, aspect kept; at least 2 cells per side.
         ratio = min(1.0, p.max_chip_side / float(pad.max()))
         cells = np.maximum(2, np.round(pad * ratio / cs)).astype(int)
         self._chip = cells * cs  # (cw, ch) chip pixels
@@ -183,7 +185,8 @@ class DSSTTracker:
         self._scale_factors = p.scale_step**self._scale_exps
         area = float(self._base.prod())
         shrink = min(1.0, math.sqrt(p.scale_model_max_area / area))
-        self._scale_model = np.maximum(1, np.round(self._base * shrink / cs)).astype(int) * cs
+        scs = p.scale_cell_size
+        self._scale_model = np.maximum(2, np.round(self._base * shrink / scs)).astype(int) * scs
         s_sigma = math.sqrt(n) * p.scale_sigma_factor
         gs = np.exp(-0.5 * (np.fft.fftfreq(n, 1.0 / n) ** 2) / s_sigma**2)
         self._Gs = np.fft.fft(gs)
@@ -222,7 +225,7 @@ class DSSTTracker:
             m = np.array([[kx, 0.0, ox - kx * (mw - 1) / 2.0], [0.0, ky, oy - ky * (mh - 1) / 2.0]])
             cv2.warpAffine(region, m, (mw, mh), dst=patches[i],
                            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
-        feats = cell_features(patches, cell_size=p.cell_size, n_orientations=p.n_orientations)
+        feats = cell_features(patches, cell_size=p.scale_cell_size, n_orientations=p.n_orientations)
         feats = feats.reshape(p.n_scales, -1) * self._scale_window[:, None]
         return np.fft.fft(feats, axis=0)
 
@@ -239,8 +242,10 @@ class DSSTTracker:
         # Scale bounds as in Danelljan's code: >= 5 px per side, at most the image.
         self._min_scale = min(1.0, 5.0 / self._base.min())
         self._max_scale = max(1.0, min(W / self._base[0], H / self._base[1]))
-        F, _ = self._translation_features(image, *self._center, self._scale)
-        self._A = np.conj(self._G)[None] * F
+        F, (fx, fy, sx, sy) = self._translation_features(image, *self._center, self._scale)
+        # The patch is cut on whole pixels: put the desired peak on the box centre, not the cut's.
+        cells = (self._center - (fx, fy)) / (self.params.cell_size * np.array([sx, sy]))
+        self._A = np.conj(self._G * self._ramp(cells[1], cells[0]))[None] * F
         self._B = (F.real**2 + F.imag**2).sum(axis=0)
         # PSR of the filter on its own training sample: the confidence reported for the init frame.
         own = np.fft.irfft2((np.conj(self._A) * F).sum(axis=0) / (self._B + self.params.regularization),
@@ -262,15 +267,18 @@ class DSSTTracker:
         if not self._ready:
             raise RuntimeError("DSSTTracker.update() called before init()")
         p = self.params
-        # Translation: correlate at the previous position and scale.
-        Z, (fx, fy, sx, sy) = self._translation_features(image, *self._center, self._scale)
+        # Translation: correlate at the previous position and scale; optionally again at the
+        # estimate, where the residual peak is near zero and its interpolation most accurate.
         ch, cw = self._window.shape
-        spec = (np.conj(self._A) * Z).sum(axis=0) / (self._B + p.regularization)
-        coarse = np.fft.irfft2(spec, s=(ch, cw))
-        r, c = np.unravel_index(int(np.argmax(coarse)), coarse.shape)
-        confidence = self.psr = psr(coarse, (r, c), exclude=self._exclude)
-        dy, dx = self._fine_peak(spec, (r, c))  # in cells
-        self._center = np.array([fx + dx * p.cell_size * sx, fy + dy * p.cell_size * sy])
+        for step in range(1 + p.refine_steps):
+            Z, (fx, fy, sx, sy) = self._translation_features(image, *self._center, self._scale)
+            spec = (np.conj(self._A) * Z).sum(axis=0) / (self._B + p.regularization)
+            coarse = np.fft.irfft2(spec, s=(ch, cw))
+            r, c = np.unravel_index(int(np.argmax(coarse)), coarse.shape)
+            if step == 0:
+                confidence = self.psr = psr(coarse, (r, c), exclude=self._exclude)
+            dy, dx = self._fine_peak(spec, (r, c))  # in cells
+            self._center = np.array([fx + dx * p.cell_size * sx, fy + dy * p.cell_size * sy])
         # Scale: correlate the scale pyramid at the new position.
         Zs = self._scale_features(image, *self._center, self._scale)
         sresp = np.fft.ifft((np.conj(self._As) * Zs).sum(axis=1) / (self._Bs + p.scale_regularization)).real
@@ -278,15 +286,22 @@ class DSSTTracker:
         shift = _wrap(k + _peak_offset(sresp, k), p.n_scales)
         self._scale = float(np.clip(self._scale * p.scale_step**shift, self._min_scale, self._max_scale))
         # Learn (eq. 6) from the detection samples, desired responses moved to the detection.
-        ramp = np.exp(-2j * np.pi * (self._fy[:, None] * dy / ch + self._fx[None, :] * dx / cw))
         eta = p.learning_rate
-        self._A = (1 - eta) * self._A + eta * (np.conj(self._G * ramp))[None] * Z
+        self._A = (1 - eta) * self._A + eta * np.conj(self._G * self._ramp(dy, dx))[None] * Z
         self._B = (1 - eta) * self._B + eta * (Z.real**2 + Z.imag**2).sum(axis=0)
         sramp = np.exp(-2j * np.pi * self._fs * shift / p.n_scales)
+        if p.scale_resample:
+            Zs = self._scale_features(image, *self._center, self._scale)
+            sramp = 1.0
         eta_s = p.scale_learning_rate
         self._As = (1 - eta_s) * self._As + eta_s * np.conj(self._Gs * sramp)[:, None] * Zs
         self._Bs = (1 - eta_s) * self._Bs + eta_s * (Zs.real**2 + Zs.imag**2).sum(axis=1)
         return self.box, confidence
+
+    def _ramp(self, dy: float, dx: float) -> np.ndarray:
+        """Fourier phase ramp moving the desired response by (dy, dx) cells (rfft2 layout)."""
+        ch, cw = self._window.shape
+        return np.exp(-2j * np.pi * (self._fy[:, None] * dy / ch + self._fx[None, :] * dx / cw))
 
     def _fine_peak(self, spec: np.ndarray, peak: tuple[int, int]) -> tuple[float, float]:
         """Peak in cells, refined on the response upsampled to chip pixels (trigonometric

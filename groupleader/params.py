@@ -68,8 +68,13 @@ class DSSTParams:
     scale_regularization: float = 0.01  # lambda, Danelljan 2014; dlib regularizer_scale = 0.001
     scale_learning_rate: float = 0.025  # eta, Danelljan 2014; dlib nu_scale = 0.025
     scale_model_max_area: int = 512  # Danelljan 2014 code: scale samples resized to <= 512 px
+    scale_cell_size: int = 4  # HOG cell of the scale samples (Danelljan 2014 code: 4; dlib: 4)
+    scale_resample: bool = False  # learn scale from samples cut at the new scale (Danelljan's code)
+    refine_steps: int = 1  # extra correlations at the estimate (ours; 0: a single one, as Danelljan, dlib)
     # Losing and re-acquiring the leader (ours; the paper keeps dlib's tracker running).
-    psr_threshold: float = 4.0  # PSR below this = lost (Bolme et al. 2010 use 7 on raw pixels)
+    # PSR below this = lost. Bolme et al. 2010 use 7 on raw pixels; on the shared sequences 1% of
+    # frames tracked with IoU > 0.5 fall below 5 with our features.
+    psr_threshold: float = 5.0
     reinit_iou: float = 0.3  # a given leader box overlapping the tracked one less than this ...
     reinit_frames: int = 5  # ... on this many consecutive frames re-initialises (0: never)
 

@@ -80,12 +80,20 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams()) -> Ite
         waiting[frame.index] = (frame, matcher.missing_boxes(frame.index))
         yield from finish(roles.update(frame.index, matched, box))
 
-    for frame in frames:
-        box = motion.update(frame.image)  # the box of the previous frame
-        dets = people.detect(frame.image)
+    try:
+        for frame in frames:
+            box = motion.update(frame.image)  # the box of the previous frame
+            dets = people.detect(frame.image)
+            if previous is not None:
+                yield from categorise(previous[0], previous[1], box)
+            previous = (frame, dets)
+    except (Exception, KeyboardInterrupt):
+        # A source failing part-way (or Ctrl-C): release what was computed, then re-raise, so
+        # the writers keep every frame decoded before the failure.
         if previous is not None:
-            yield from categorise(previous[0], previous[1], box)
-        previous = (frame, dets)
+            yield from categorise(previous[0], previous[1], None)
+        yield from finish(roles.flush())
+        raise
     if previous is not None:
         yield from categorise(previous[0], previous[1], None)
     yield from finish(roles.flush())

@@ -100,7 +100,8 @@ def test_failure_midway_keeps_results_marked_partial(tmp_path):
     meta = json.loads((out / "params.json").read_text())
     assert meta["partial"] is True and "frame_0005.png" in meta["error"]
     rows = (out / "motion.csv").read_text().splitlines()[1:]
-    assert [int(r.split(",")[0]) for r in rows] == [1, 2, 3]  # frame 4 waits for its "next"
+    # Frames 1-4 decoded before the failure; all are kept (frame 4 without a "next", no motion).
+    assert [int(r.split(",")[0]) for r in rows] == [1, 2, 3, 4]
 
 
 def test_same_input_same_bytes(tmp_path):

@@ -1,8 +1,8 @@
 """Evaluate whole datasets: run (or reuse) ``analyze`` for each manifest video, then score it.
 
-A run is reused when ``out_dir/detections.csv`` exists and the ``"params"`` entry of
-``out_dir/params.json`` equals the parameters that would be used now, so changing a manifest
-override or ``--roles-mode`` re-runs exactly the videos it affects.
+A run is reused when ``out_dir/detections.csv`` exists, ``out_dir/params.json`` does not say
+``"partial": true`` and its ``"params"`` entry equals the parameters that would be used now, so
+changing a manifest override or ``--roles-mode`` re-runs exactly the videos it affects.
 """
 
 from __future__ import annotations
@@ -55,7 +55,9 @@ def can_reuse(out_dir: Path, params) -> bool:
     if not (out_dir / "detections.csv").is_file():
         return False
     meta = read_params(out_dir)
-    return meta is not None and meta.get("params") == _as_json(to_dict(params))
+    if meta is None or meta.get("partial"):  # an interrupted run is never reused
+        return False
+    return meta.get("params") == _as_json(to_dict(params))
 
 
 def run_params(video: VideoSpec, *, roles_mode: str | None = None, where: Path | None = None):

@@ -24,12 +24,14 @@ N_LABELS = 7
 _SHIFT = 3
 _ONE = 1 << _SHIFT
 
-# Gait amplitudes (radians): wide strides and strongly bent back knees make default HOG miss
-# the figure, so these are tuned for detectability (benchmarks/synth_detectability.py).
-THIGH_SWING = 0.42
-KNEE_BEND = 0.55
-ARM_SWING = 0.30
-FORE_BEND = 0.20
+# Gait amplitudes (radians) and hip narrowing while walking (side view: both hips at one x).
+# Tuned for default-HOG detectability (benchmarks/synth_detectability.py): wide front-view
+# strides, swinging arms and bent forearms each made HOG miss walking figures.
+THIGH_SWING = 0.25
+KNEE_BEND = 0.25
+ARM_SWING = 0.05
+FORE_BEND = 0.0
+HIP_NARROW = 0.7
 
 
 @dataclass(frozen=True)
@@ -125,9 +127,9 @@ def draw_labels(style: FigureStyle, pose: Pose) -> tuple[np.ndarray, int, int]:
     leg_ends = []
     for i, side in enumerate((-1, 1)):
         s = math.sin(pose.phase + i * math.pi)
-        thigh_a = d * THIGH_SWING * amp * s + side * 0.055
+        thigh_a = d * THIGH_SWING * amp * s + side * 0.055 * (1 - HIP_NARROW * amp)
         knee_bend = KNEE_BEND * amp * max(0.0, -math.cos(pose.phase + i * math.pi))
-        hx = ox + side * 0.048 * h * b
+        hx = ox + side * 0.048 * h * b * (1 - HIP_NARROW * amp)
         kx, ky = _end(hx, y_hip, thigh_a, l_thigh)
         ax, ay = _end(kx, ky, thigh_a - d * knee_bend, l_shin)
         leg_ends.append((hx, kx, ky, ax, ay))

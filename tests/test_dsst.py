@@ -1,0 +1,120 @@
+"""DSST tracker (paper 5.1, Danelljan 2014) on synthetic scenes with known motion."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from groupleader.dsst import DSSTTracker, cell_features, psr
+from groupleader.params import DSSTParams
+
+BACKGROUND = 100  # flat grey: only the target carries texture
+
+
+def _texture(seed: int = 0, size=(40, 24)) -> np.ndarray:
+    """(h, w, 3) smooth random texture: the target at scale 1."""
+    rng = np.random.default_rng(seed)
+    return cv2.GaussianBlur((rng.random((*size, 3)) * 255).astype(np.uint8), (0, 0), 2.0)
+
+
+def _scene(tex, cx, cy, scale=1.0, size=(240, 320)) -> np.ndarray:
+    """(H, W, 3) flat frame with the texture scaled by ``scale`` about its centre, placed at
+    (cx, cy) sub-pixel exactly (an affine warp, so no size rounding)."""
+    h0, w0 = tex.shape[:2]
+    m = np.float32([[scale, 0, cx - scale * w0 / 2], [0, scale, cy - scale * h0 / 2]])
+    m[:, 2] += 0.5 * scale - 0.5  # pixel centres: texture pixel u covers [u, u + 1)
+    warped = cv2.warpAffine(tex, m, (size[1], size[0]), flags=cv2.INTER_LINEAR)
+    inside = cv2.warpAffine(np.full((h0, w0), 255, np.uint8), m, (size[1], size[0]), flags=cv2.INTER_NEAREST)
+    img = np.full((*size, 3), BACKGROUND, np.uint8)
+    img[inside > 0] = warped[inside > 0]
+    return img
+
+
+def _box(tex, cx, cy, scale=1.0):
+    h0, w0 = tex.shape[:2]
+    return (cx - scale * w0 / 2, cy - scale * h0 / 2, scale * w0, scale * h0)
+
+
+def _centre(box):
+    return np.array([box[0] + box[2] / 2, box[1] + box[3] / 2])
+
+
+def test_translation_recovered_within_one_pixel():
+    tex = _texture()
+    tracker = DSSTTracker()
+    tracker.init(_scene(tex, 150, 120), _box(tex, 150, 120))
+    for k in range(1, 6):  # 3 px right, 2 px up per frame
+        truth = np.array([150 + 3 * k, 120 - 2 * k])
+        box, _ = tracker.update(_scene(tex, *truth))
+        assert np.abs(_centre(box) - truth).max() < 1.0, (k, box)
+        # The scale filter sees a pure translation as at most a 3% size change (half a step either way).
+        assert box[2] == pytest.approx(24, rel=0.03) and box[3] == pytest.approx(40, rel=0.03)
+
+
+@pytest.mark.parametrize("scale", [1.06, 1 / 1.06])
+def test_scale_step_recovered_within_two_percent(scale):
+    tex = _texture(2, size=(50, 30))
+    tracker = DSSTTracker()
+    tracker.init(_scene(tex, 160, 120), _box(tex, 160, 120))
+    for _ in range(3):  # one 6% jump, then held
+        box, _ = tracker.update(_scene(tex, 160, 120, scale))
+    assert box[2] / 30 == pytest.approx(scale, rel=0.02)
+    assert box[3] / 50 == pytest.approx(scale, rel=0.02)
+
+
+def test_target_leaving_gives_low_psr():
+    tex = _texture(3)
+    params = DSSTParams()
+    tracker = DSSTTracker(params=params)
+    tracker.init(_scene(tex, 150, 120), _box(tex, 150, 120))
+    tracked = [tracker.update(_scene(tex, 150 + 2 * k, 120))[1] for k in range(1, 4)]
+    assert min(tracked) > params.psr_threshold
+    _, gone = tracker.update(np.full((240, 320, 3), BACKGROUND, np.uint8))
+    assert gone < params.psr_threshold
+
+
+def test_deterministic_and_border_safe():
+    tex = _texture(4)
+    frames = [_scene(tex, 8 + 3 * k, 30) for k in range(4)]
+    runs = []
+    for _ in range(2):
+        tracker = DSSTTracker()
+        tracker.init(frames[0], _box(tex, 8, 30))  # partly outside the image
+        runs.append([tracker.update(f) for f in frames[1:]])
+    assert runs[0] == runs[1]
+    assert abs(_centre(runs[0][-1][0])[0] - 17) < 2.0
+
+
+def test_update_before_init_and_bad_box():
+    with pytest.raises(RuntimeError):
+        DSSTTracker().update(np.zeros((10, 10, 3), np.uint8))
+    with pytest.raises(ValueError):
+        DSSTTracker().init(np.zeros((10, 10, 3), np.uint8), (1, 1, 0, 5))
+
+
+def test_cell_features_orientation_bins():
+    # A vertical step edge has a horizontal gradient (0 deg: bin 0 of 9); a horizontal step edge
+    # a vertical one (90 deg = 4.5 bins of 20 deg: shared equally by bins 4 and 5).
+    vertical = np.zeros((1, 16, 16), np.float32)
+    vertical[:, :, 8:] = 1.0
+    f = cell_features(vertical, cell_size=4, n_orientations=9)
+    assert f.shape == (1, 10, 4, 4)
+    hist = f[0, :9].sum(axis=(1, 2))
+    assert hist.argmax() == 0 and hist[1:].max() == 0
+    horizontal = vertical.transpose(0, 2, 1).copy()
+    hist = cell_features(horizontal, cell_size=4, n_orientations=9)[0, :9].sum(axis=(1, 2))
+    assert hist[4] == pytest.approx(hist[5], rel=1e-5) and hist[4] > 0
+    assert hist[[0, 1, 2, 3, 6, 7, 8]].max() == pytest.approx(0, abs=1e-6)
+    # Grey channel: cell mean minus 1/2 (interior cells are all-0 or all-1).
+    assert f[0, 9, 0, 0] == pytest.approx(-0.5) and f[0, 9, 0, 3] == pytest.approx(0.5)
+
+
+def test_psr_known_value():
+    # Outside the 3x3 window around the peak: 13 zeros, 13 ones, 13 twos (mean 1, std sqrt(2/3)).
+    resp = np.zeros((6, 8))
+    outside = np.ones((6, 8), bool)
+    outside[1:4, 2:5] = False
+    resp[outside] = np.repeat([0.0, 1.0, 2.0], 13)
+    resp[2, 3] = 1.0 + 10.0 * np.sqrt(2.0 / 3.0)
+    assert psr(resp, (2, 3), exclude=1) == pytest.approx(10.0)
