@@ -207,6 +207,20 @@ class PipelineParams:
 
 
 @dataclass(frozen=True)
+class SynthParams:
+    """Synthetic scene rendering (groupleader.synth; not in the paper, issue 3)."""
+
+    width: int = 640  # frame size (px): the paper's test videos are VGA-class; issue 3: 640x480
+    height: int = 480
+    fps: float = 25.0  # the paper samples its filters every 25 frames (4.2): one second at 25 fps
+    #: Gaussian sensor noise, std in grey levels per channel (ours): enough that three-frame
+    #: differencing (4.1) must threshold it away, small enough not to hide a gesture.
+    noise_sigma: float = 2.0
+    #: Camera shake amplitude in px (0 = tripod, as the paper's fixed camera); integer offsets.
+    shake_px: float = 0.0
+
+
+@dataclass(frozen=True)
 class AnalyzeParams:
     """Every parameter of ``groupleader analyze``, one field per stage; written to params.json."""
 

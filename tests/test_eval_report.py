@@ -195,7 +195,7 @@ def test_manifest_runs_analyze_once_then_reuses(tmp_path, monkeypatch):
     (tmp_path / "m.toml").write_text(MANIFEST)
     calls = []
 
-    def fake_analyze(source, *, out_dir, params, render_video=False, progress=True):
+    def fake_analyze(source, *, out_dir, params, render_video=False, progress=True, start=1, end=None):
         calls.append((source.name, params))
         make_run(out_dir, params={"source": str(source), "total_frames": 3, "params": to_dict(params)})
         return out_dir

@@ -24,7 +24,7 @@ from typing import Any
 
 from groupleader.errors import InputError
 
-_VIDEO_KEYS = {"name", "source", "gt", "roles", "sampling_rate", "state", "params", "total_frames"}
+_VIDEO_KEYS = {"name", "source", "gt", "roles", "sampling_rate", "state", "params", "total_frames", "start", "end"}
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,10 @@ class VideoSpec:
     state: str | None = None
     params: dict[str, Any] = field(default_factory=dict)
     total_frames: int | None = None
+    #: Frame range analysed and scored (1-based, inclusive): ground truth outside it is ignored,
+    #: e.g. when only the first 300 of 795 labelled frames have images.
+    start: int = 1
+    end: int | None = None
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,12 @@ def read_manifest(path: str | Path) -> Manifest:
         total = entry.get("total_frames")
         if total is not None and (not isinstance(total, int) or isinstance(total, bool) or total < 1):
             raise InputError(path, f"{where}: total_frames must be an integer >= 1, got {total!r}")
+        start, end = entry.get("start", 1), entry.get("end")
+        for key, value in (("start", start), ("end", end)):
+            if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 1):
+                raise InputError(path, f"{where}: {key} must be an integer >= 1, got {value!r}")
+        if end is not None and end < start:
+            raise InputError(path, f"{where}: end ({end}) is before start ({start})")
         state = entry.get("state")
         if state is not None and not isinstance(state, str):
             raise InputError(path, f"{where}: state must be a string")
@@ -107,5 +117,7 @@ def read_manifest(path: str | Path) -> Manifest:
             state=state,
             params=dict(params),
             total_frames=total,
+            start=start,
+            end=end,
         ))
     return Manifest(path, name, tuple(videos))

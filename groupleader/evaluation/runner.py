@@ -75,7 +75,8 @@ def ensure_run(video: VideoSpec, out_dir: Path, *, params, progress: bool = True
     if not force and can_reuse(out_dir, params):
         return out_dir, True
     out_dir.mkdir(parents=True, exist_ok=True)
-    load_analyze()(video.source, out_dir=out_dir, params=params, render_video=False, progress=progress)
+    load_analyze()(video.source, out_dir=out_dir, params=params, render_video=False, progress=progress,
+                   start=video.start, end=video.end)
     return out_dir, False
 
 
@@ -87,6 +88,9 @@ def evaluate_video(video: VideoSpec, run_dir: Path, *, params: EvalParams = Eval
                    sampling_rate: int | None = None) -> VideoEvaluation:
     """Score one manifest video's run folder (sampling rate: the argument, else the manifest's)."""
     gt = read_ground_truth(video.gt, roles=video.roles)
+    in_range = (gt.frames >= video.start) & (True if video.end is None else gt.frames <= video.end)
+    if not in_range.all():
+        gt = gt.on_frames(gt.frames[in_range])
     rate = sampling_rate if sampling_rate is not None else video.sampling_rate
     return evaluate_run(run_dir, gt, params=dataclasses.replace(params, sampling_rate=rate), name=video.name,
                         total_frames=video.total_frames)

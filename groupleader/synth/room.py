@@ -15,7 +15,7 @@ import numpy as np
 
 #: The wall meets the floor at this share of the frame height: torsos are seen against the wall,
 #: legs against the floor, so clothing contrast is checked against both.
-HORIZON = 0.62
+HORIZON = 0.72
 
 _WALLS = ((196, 206, 214), (188, 200, 190), (205, 200, 185), (180, 188, 200))
 _FLOORS = ((92, 112, 140), (105, 105, 110), (80, 95, 120), (120, 125, 128))

@@ -1,0 +1,262 @@
+"""Render a scenario to frames with exact ground truth, and write ``video.mp4``, ``gt.csv`` and
+``scene.json``.
+
+``gt.csv`` is the native ground-truth format of :mod:`groupleader.evaluation.gt`:
+``frame,id,x,y,w,h,role,heading_dx,heading_dy,static,visibility`` for every frame (1-based).
+Boxes are tight around the figure's own pixels (amodal: a part hidden behind an exhibit or
+another person still counts; the part outside the frame does not), clipped to the image. A row
+exists while some pixel of the person is visible. ``heading_dx, heading_dy`` are the leader's
+true scene velocity in px/frame (position(k) - position(k-1); 0 on frame 1), blank for others.
+``static`` is 1 for a picture of a person (poster), whose right answer is ``non-member``;
+``visibility`` is the share of the figure's pixels that are visible (occlusion and frame edge).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from groupleader.errors import InputError, ProcessingError
+from groupleader.params import SynthParams, to_dict
+from groupleader.synth.figure import Pose, draw_labels, paste, patch_box
+from groupleader.synth.room import Room, add_noise, make_room, shake_offsets, shift_image
+from groupleader.synth.scenarios import (
+    DEFAULT_FRAMES,
+    POSTER_BOARDS,
+    SCENARIOS,
+    Script,
+    Track,
+    actor_track,
+    build_script,
+)
+from groupleader.types import LEADER
+
+GT_COLUMNS = ("frame", "id", "x", "y", "w", "h", "role", "heading_dx", "heading_dy", "static", "visibility")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything needed to draw any frame of a scenario: room, script and per-actor tracks."""
+
+    name: str
+    seed: int
+    frames: int
+    params: SynthParams
+    room: Room
+    script: Script
+    tracks: tuple[Track, ...]
+    shake: np.ndarray  # (frames, 2) int camera offsets
+
+
+def build_scene(name: str, *, seed: int = 0, frames: int | None = None, params: SynthParams = SynthParams()) -> Scene:
+    """Lay out scenario ``name``: the room and script from ``default_rng(seed)``.
+
+    ``frames`` (default: the scenario's length) only truncates or extends the same script, so a
+    shorter render is a prefix of a longer one.
+    """
+    if name not in SCENARIOS:
+        raise InputError(name, f"unknown scenario; choose one of {', '.join(SCENARIOS)}")
+    if seed < 0:
+        raise InputError(name, f"seed must be >= 0, got {seed}")
+    n = DEFAULT_FRAMES[name] if frames is None else int(frames)
+    if n < 1:
+        raise InputError(name, f"frames must be >= 1, got {n}")
+    rng = np.random.default_rng(seed)
+    room = make_room(rng, width=params.width, height=params.height, poster=POSTER_BOARDS.get(name))
+    script = build_script(name, rng, wall=room.wall, floor=room.floor, width=params.width, height=params.height)
+    tracks = tuple(actor_track(a, n) for a in script.actors)
+    # shake from its own stream so turning it on does not change the layout
+    shake = shake_offsets(np.random.default_rng([seed, 1]), n, amplitude=params.shake_px)
+    return Scene(name, seed, n, params, room, script, tracks, shake)
+
+
+def render_frame(
+    scene: Scene, k: int, *, plain: bool = False, noise: bool = True
+) -> tuple[np.ndarray, list[dict], np.ndarray]:
+    """Draw frame ``k`` (1-based).
+
+    Returns (image (H, W, 3) uint8 BGR, GT rows as dicts keyed by :data:`GT_COLUMNS`, owner
+    (H, W) int32: actor id per pixel, -1-i for prop i, 0 background). ``plain`` draws on a flat
+    wall-coloured background; ``noise=False`` skips the sensor noise (both for tests).
+    """
+    if not 1 <= k <= scene.frames:
+        raise ValueError(f"frame {k} outside 1..{scene.frames}")
+    p = scene.params
+    dx, dy = (int(v) for v in scene.shake[k - 1])
+    if plain:
+        image = np.empty((p.height, p.width, 3), np.uint8)
+        image[:] = scene.room.wall
+    else:
+        image = shift_image(scene.room.background, dx, dy).copy()
+    owner = np.zeros((p.height, p.width), np.int32)
+    items = []  # (depth, order, kind, payload); the wall poster is drawn first, props by depth
+    figures = {}
+    for actor, tr in zip(scene.script.actors, scene.tracks):
+        i = k - 1
+        pose = Pose(
+            x=tr.xy[i, 0] + dx,
+            y=tr.xy[i, 1] + dy,
+            phase=float(tr.phase[i]),
+            swing=float(tr.swing[i]),
+            facing=int(tr.facing[i]),
+            gesture=float(tr.gesture[i]),
+            wave=float(tr.wave[i]),
+        )
+        labels, x0, y0 = draw_labels(actor.style, pose)
+        figures[actor.id] = (labels, x0, y0)
+        depth = -np.inf if actor.static else float(tr.xy[i, 1])
+        items.append((depth, 1, actor.id, ("actor", actor)))
+    for j, prop in enumerate(scene.script.props):
+        items.append((prop.depth, 0, j, ("prop", prop)))
+    for _, _, _, (kind, obj) in sorted(items, key=lambda t: t[:3]):
+        if kind == "actor":
+            labels, x0, y0 = figures[obj.id]
+            paste(image, owner, labels, x0, y0, obj.style.palette(), obj.id)
+        else:
+            j = scene.script.props.index(obj)
+            _paste_prop(image, owner, obj, dx, dy, -1 - j)
+    rows = []
+    for actor, tr in zip(scene.script.actors, scene.tracks):
+        labels, x0, y0 = figures[actor.id]
+        box = patch_box(labels, x0, y0, width=p.width, height=p.height)
+        visible = int(np.count_nonzero(owner == actor.id))
+        if box is None or visible == 0:
+            continue
+        total = int(np.count_nonzero(labels))
+        lead = actor.role == LEADER
+        rows.append(
+            {
+                "frame": k,
+                "id": actor.id,
+                "x": box[0],
+                "y": box[1],
+                "w": box[2],
+                "h": box[3],
+                "role": actor.role,
+                "heading_dx": float(tr.velocity[k - 1, 0]) if lead else None,
+                "heading_dy": float(tr.velocity[k - 1, 1]) if lead else None,
+                "static": int(actor.static),
+                "visibility": visible / total,
+            }
+        )
+    if noise:
+        image = add_noise(image, np.random.default_rng([scene.seed, 2, k]), sigma=p.noise_sigma)
+    return image, rows, owner
+
+
+def _paste_prop(image: np.ndarray, owner: np.ndarray, prop, dx: int, dy: int, owner_id: int) -> None:
+    height, width = image.shape[:2]
+    x0, y0 = prop.x + dx, prop.y + dy
+    ph, pw = prop.mask.shape
+    xa, ya, xb, yb = max(0, x0), max(0, y0), min(width, x0 + pw), min(height, y0 + ph)
+    if xa >= xb or ya >= yb:
+        return
+    m = prop.mask[ya - y0 : yb - y0, xa - x0 : xb - x0]
+    image[ya:yb, xa:xb][m] = prop.image[ya - y0 : yb - y0, xa - x0 : xb - x0][m]
+    owner[ya:yb, xa:xb][m] = owner_id
+
+
+def iter_scenario_frames(
+    name: str, *, seed: int = 0, frames: int | None = None, params: SynthParams = SynthParams()
+) -> Iterator[tuple[int, np.ndarray, list[dict]]]:
+    """Yield (frame index from 1, image (H, W, 3) uint8 BGR, GT rows) without writing a video."""
+    scene = build_scene(name, seed=seed, frames=frames, params=params)
+    for k in range(1, scene.frames + 1):
+        image, rows, _ = render_frame(scene, k)
+        yield k, image, rows
+
+
+def format_gt_row(row: dict) -> str:
+    """One ``gt.csv`` line (no newline); fixed decimals so files are byte-identical."""
+    head = "" if row["heading_dx"] is None else f"{row['heading_dx']:.4f}"
+    headv = "" if row["heading_dy"] is None else f"{row['heading_dy']:.4f}"
+    return (
+        f"{row['frame']},{row['id']},{row['x']},{row['y']},{row['w']},{row['h']},{row['role']},"
+        f"{head},{headv},{row['static']},{row['visibility']:.3f}"
+    )
+
+
+def scene_description(scene: Scene) -> dict:
+    """The ``scene.json`` content: scenario, seed, params, and the script in frames."""
+    actors, events = [], []
+    for actor, tr in zip(scene.script.actors, scene.tracks):
+        moving = np.flatnonzero(np.hypot(tr.velocity[:, 0], tr.velocity[:, 1]) > 0) + 1
+        gesturing = np.flatnonzero(tr.gesture > 0) + 1
+        s = actor.style
+        actors.append(
+            {
+                "id": actor.id,
+                "name": actor.name,
+                "role": actor.role,
+                "static": actor.static,
+                "start_xy": [round(actor.x, 3), round(actor.y, 3)],
+                "height_px": round(s.height, 3),
+                "clothes_bgr": {"shirt": list(s.shirt), "trousers": list(s.trousers), "skin": list(s.skin)},
+                "moves": [{"start": m.start, "stop": m.stop, "vx": m.vx, "vy": m.vy} for m in actor.moves],
+                "gestures": [{"start": g.start, "stop": g.stop} for g in actor.gestures],
+                "starts_moving": int(moving[0]) if len(moving) else None,
+                "starts_gesturing": int(gesturing[0]) if len(gesturing) else None,
+            }
+        )
+        for m in actor.moves:
+            events.append({"frame": m.start, "id": actor.id, "event": f"walk {m.vx:+.1f},{m.vy:+.1f} px/frame"})
+        for g in actor.gestures:
+            events.append({"frame": g.start, "id": actor.id, "event": f"gesture until frame {g.stop}"})
+    events.sort(key=lambda e: (e["frame"], e["id"]))
+    props = [
+        {"kind": "display-case", "x": int(p.x), "y": int(p.y), "w": int(p.mask.shape[1]), "h": int(p.mask.shape[0])}
+        for p in scene.script.props
+    ]
+    return {
+        "scenario": scene.name,
+        "description": SCENARIOS[scene.name],
+        "seed": scene.seed,
+        "frames": scene.frames,
+        "params": to_dict(scene.params),
+        "roles": {str(a.id): a.role for a in scene.script.actors},
+        "static_ids": [a.id for a in scene.script.actors if a.static],
+        "actors": actors,
+        "props": props,
+        "events": [e for e in events if e["frame"] <= scene.frames],
+    }
+
+
+def render_scenario(
+    name: str,
+    out_dir: Path,
+    *,
+    seed: int = 0,
+    frames: int | None = None,
+    params: SynthParams = SynthParams(),
+) -> Path:
+    """Render scenario ``name`` into ``out_dir``: ``video.mp4`` (mp4v), ``gt.csv``, ``scene.json``.
+
+    Returns ``out_dir``. The same name, seed and frames give byte-identical ``gt.csv`` and
+    ``scene.json`` and identical frames.
+    """
+    scene = build_scene(name, seed=seed, frames=frames, params=params)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    video = out_dir / "video.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), params.fps, (params.width, params.height))
+    if not writer.isOpened():
+        raise ProcessingError(f"{video}: OpenCV could not open an mp4v video writer")
+    lines = [",".join(GT_COLUMNS)]
+    try:
+        for k in range(1, scene.frames + 1):
+            image, rows, _ = render_frame(scene, k)
+            writer.write(image)
+            lines.extend(format_gt_row(r) for r in rows)
+            if not rows:
+                # a row with only the frame number marks a labelled frame with nobody visible
+                lines.append(f"{k}" + "," * (len(GT_COLUMNS) - 1))
+    finally:
+        writer.release()
+    (out_dir / "gt.csv").write_text("\n".join(lines) + "\n")
+    (out_dir / "scene.json").write_text(json.dumps(scene_description(scene), indent=2) + "\n")
+    return out_dir
