@@ -61,6 +61,27 @@ def motion_box(mask: np.ndarray, *, params: MotionParams = MotionParams()) -> Mo
     return MotionBox(x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1)
 
 
+def box_motion(mask: np.ndarray | None, xywh: np.ndarray) -> np.ndarray:
+    """(N, 4) boxes -> (N,) share of each box's pixels marked changed in ``mask`` (H, W).
+
+    Motion measured per person box rather than as one global rectangle: it tells who moves
+    even when everyone's box lies inside one big motion rectangle (the paper's Video 3).
+    """
+    out = np.zeros(len(xywh))
+    if mask is None:
+        return out
+    # An integral image makes every box sum O(1).
+    integral = cv2.integral((mask > 0).astype(np.uint8))
+    h, w = mask.shape
+    for k, (x, y, bw, bh) in enumerate(np.asarray(xywh, float)):
+        x0, y0 = int(np.clip(round(x), 0, w)), int(np.clip(round(y), 0, h))
+        x1, y1 = int(np.clip(round(x + bw), 0, w)), int(np.clip(round(y + bh), 0, h))
+        if x1 > x0 and y1 > y0:
+            total = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
+            out[k] = total / ((x1 - x0) * (y1 - y0))
+    return out
+
+
 class MotionDetector:
     """Stateful three-frame motion detector; call :meth:`update` once per frame, in order.
 
@@ -73,6 +94,8 @@ class MotionDetector:
         self.params = params
         self._grays: deque[np.ndarray] = deque(maxlen=3)
         self._run = 0  # consecutive frames with raw motion
+        #: The changed-pixel mask behind the last returned box (None before the first triple).
+        self.last_mask: np.ndarray | None = None
 
     def update(self, image: np.ndarray) -> MotionBox | None:
         """Add the next frame (H, W, 3) BGR; return the motion box of the frame before it."""
@@ -85,10 +108,12 @@ class MotionDetector:
             self._run = 0
         self._grays.append(gray)
         if len(self._grays) < 3:
+            self.last_mask = None
             return None
         previous, current, nxt = self._grays
         mask = difference_mask(previous, current, nxt, threshold=self.params.threshold,
                                erode=self.params.erode)
+        self.last_mask = mask
         box = motion_box(mask, params=self.params)
         self._run = self._run + 1 if box is not None else 0
         return box if self._run >= self.params.min_persistence else None

@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from groupleader.errors import GroupleaderError
 from groupleader.matching import Matcher
-from groupleader.motion import MotionDetector
+from groupleader.motion import MotionDetector, box_motion
 from groupleader.outputs import RunWriter
 from groupleader.params import AnalyzeParams, RoleParams, to_dict
 from groupleader.people import PeopleDetector
@@ -73,8 +73,9 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams()) -> Ite
                 state = leader.update(frame, box)
             yield FrameResult(frame, motion_boxes.pop(index, None), dets, history, state)
 
-    def categorise(frame: Frame, dets, box) -> Iterator[FrameResult]:
+    def categorise(frame: Frame, dets, box, mask) -> Iterator[FrameResult]:
         motion_boxes[frame.index] = box
+        dets.motion = box_motion(mask, dets.xywh)
         matched = matcher.update(dets, frame.index)
         matched = matched[activeness.keep(matched)]
         waiting[frame.index] = (frame, matcher.missing_boxes(frame.index))
@@ -85,17 +86,17 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams()) -> Ite
             box = motion.update(frame.image)  # the box of the previous frame
             dets = people.detect(frame.image)
             if previous is not None:
-                yield from categorise(previous[0], previous[1], box)
+                yield from categorise(previous[0], previous[1], box, motion.last_mask)
             previous = (frame, dets)
     except (Exception, KeyboardInterrupt):
         # A source failing part-way (or Ctrl-C): release what was computed, then re-raise, so
         # the writers keep every frame decoded before the failure.
         if previous is not None:
-            yield from categorise(previous[0], previous[1], None)
+            yield from categorise(previous[0], previous[1], None, None)
         yield from finish(roles.flush())
         raise
     if previous is not None:
-        yield from categorise(previous[0], previous[1], None)
+        yield from categorise(previous[0], previous[1], None, None)
     yield from finish(roles.flush())
 
 

@@ -66,7 +66,8 @@ class Detections:
 
     xywh: (N, 4) float boxes. scores: (N,) detector scores. track_ids: (N,) int, -1 before
     matching. roles: (N,) str role names from :data:`ROLES`. tags: (N,) str, the paper's tag
-    type (``permanent`` / ``transient`` / ``""``).
+    type (``permanent`` / ``transient`` / ``""``). motion: (N,) float, the share of the box's
+    pixels the three-frame difference marked as changed on that frame (0 when unknown).
     """
 
     xywh: np.ndarray
@@ -74,6 +75,7 @@ class Detections:
     track_ids: np.ndarray = None  # type: ignore[assignment]
     roles: np.ndarray = None  # type: ignore[assignment]
     tags: np.ndarray = None  # type: ignore[assignment]
+    motion: np.ndarray = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         xywh = np.asarray(self.xywh, dtype=float)
@@ -87,6 +89,7 @@ class Detections:
         self.track_ids = _column(np.full(n, -1) if self.track_ids is None else self.track_ids, n, int, "track_ids")
         self.roles = _column(np.full(n, UNASSIGNED) if self.roles is None else self.roles, n, object, "roles")
         self.tags = _column(np.full(n, "") if self.tags is None else self.tags, n, object, "tags")
+        self.motion = _column(np.zeros(n) if self.motion is None else self.motion, n, float, "motion")
         bad = set(self.roles.tolist()) - set(ROLES)
         if bad:
             raise ValueError(f"unknown roles {sorted(bad)}; expected one of {ROLES}")
@@ -100,9 +103,8 @@ class Detections:
 
     def __getitem__(self, index) -> Detections:
         """Select rows by integer array, slice or boolean mask."""
-        return Detections(
-            self.xywh[index], self.scores[index], self.track_ids[index], self.roles[index], self.tags[index]
-        )
+        return Detections(self.xywh[index], self.scores[index], self.track_ids[index], self.roles[index],
+                          self.tags[index], self.motion[index])
 
     @property
     def centers(self) -> np.ndarray:

@@ -64,3 +64,14 @@ def test_static_scene_has_no_motion_and_erosion_removes_single_pixels():
     noisy[2][5, 5] = 0
     mask = difference_mask(*(n[:, :, 0] for n in noisy), threshold=35, erode=2)
     assert mask.max() == 0
+
+
+def test_box_motion_share_per_person_box():
+    from groupleader.motion import box_motion
+
+    mask = np.zeros((100, 100), np.uint8)
+    mask[10:20, 10:20] = 255  # 100 changed pixels
+    shares = box_motion(mask, np.array([[10, 10, 10, 10], [10, 10, 20, 10], [50, 50, 10, 10], [95, 95, 20, 20]]))
+    # Fully changed; half of a 20x10 box; untouched; clipped to the 5x5 corner, untouched.
+    np.testing.assert_allclose(shares, [1.0, 0.5, 0.0, 0.0])
+    assert box_motion(None, np.zeros((2, 4))).tolist() == [0.0, 0.0]
