@@ -237,6 +237,38 @@ def compare(run_dirs, gt, roles_file, manifest, runs_roots, labels, iou, samplin
         click.echo(text, nl=False)
 
 
+@cli.command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="runs/demo", show_default=True,
+              help="Run folder; the rendered scene goes to OUT/scene.")
+@click.option("--scenario", default="transitory", show_default=True,
+              help="Synthetic scenario (groupleader synth --list).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Scene seed.")
+@click.option("--roles", type=click.Choice(["paper", "exponential", "ours"]), help="Role logic [default: paper].")
+@click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE", help="Override a parameter.")
+@click.option("--sampling-rate", type=int, default=10, show_default=True, help="Score every N-th frame (paper 6.3).")
+@click.option("--no-video", is_flag=True, help="Skip rendering annotated.mp4.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def demo(out_dir, scenario, seed, roles, sets, sampling_rate, no_video, quiet):
+    """Run the whole tool on a scene it renders itself, with no data of yours.
+
+    Renders a synthetic museum scene with exact ground truth, analyses it (annotated.mp4 in the
+    paper's colours) and prints the paper's Table 2 for it, then the tables beyond the paper.
+    """
+    from pathlib import Path
+
+    from groupleader.demo import run_demo
+    from groupleader.synth.scenarios import SCENARIOS
+
+    if scenario not in SCENARIOS:
+        raise click.BadParameter(f"unknown scenario {scenario!r}; one of {', '.join(SCENARIOS)}",
+                                 param_hint="--scenario")
+    params = build_params(roles, None, sets)
+    text = run_demo(Path(out_dir), scenario=scenario, seed=seed, params=params, sampling_rate=sampling_rate,
+                    render_video=not no_video, progress=not quiet)
+    click.echo(text)
+    click.echo(f"run folder: {out_dir} (annotated.mp4, detections.csv, leader.csv, params.json)")
+
+
 def main() -> None:
     """Console entry point (``groupleader`` and ``python -m groupleader``)."""
     cli(obj={})
