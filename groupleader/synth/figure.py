@@ -213,18 +213,20 @@ def draw_labels(style: FigureStyle, pose: Pose) -> tuple[np.ndarray, int, int]:
 
 
 def patch_box(labels: np.ndarray, x0: int, y0: int, *, width: int, height: int) -> tuple[int, int, int, int] | None:
-    """Tight (x, y, w, h) box of the patch's non-empty pixels, clipped to a width x height image.
-
-    None when no pixel of the figure lies inside the image.
+    """Tight (x, y, w, h) box of the patch's non-empty pixels that lie inside a width x height
+    image (so always within the image). None when no pixel of the figure is inside.
     """
-    ys, xs = np.nonzero(labels)
+    # crop to the image first: a figure cut by the left edge has a shorter visible extent in y too
+    ph, pw = labels.shape
+    xa, ya = max(0, -x0), max(0, -y0)
+    xb, yb = min(pw, width - x0), min(ph, height - y0)
+    if xa >= xb or ya >= yb:
+        return None
+    ys, xs = np.nonzero(labels[ya:yb, xa:xb])
     if len(xs) == 0:
         return None
-    xa, xb = max(0, x0 + int(xs.min())), min(width - 1, x0 + int(xs.max()))
-    ya, yb = max(0, y0 + int(ys.min())), min(height - 1, y0 + int(ys.max()))
-    if xa > xb or ya > yb:
-        return None
-    return xa, ya, xb - xa + 1, yb - ya + 1
+    left, top = x0 + xa + int(xs.min()), y0 + ya + int(ys.min())
+    return left, top, int(xs.max() - xs.min()) + 1, int(ys.max() - ys.min()) + 1
 
 
 def paste(

@@ -76,13 +76,14 @@ def build_scene(name: str, *, seed: int = 0, frames: int | None = None, params: 
 
 
 def render_frame(
-    scene: Scene, k: int, *, plain: bool = False, noise: bool = True
+    scene: Scene, k: int, *, plain: bool = False, sensor: bool = True
 ) -> tuple[np.ndarray, list[dict], np.ndarray]:
     """Draw frame ``k`` (1-based).
 
     Returns (image (H, W, 3) uint8 BGR, GT rows as dicts keyed by :data:`GT_COLUMNS`, owner
     (H, W) int32: actor id per pixel, -1-i for prop i, 0 background). ``plain`` draws on a flat
-    wall-coloured background; ``noise=False`` skips the sensor noise (both for tests).
+    wall-coloured background; ``sensor=False`` skips lens blur and sensor noise (both for
+    tests: then every non-background pixel belongs to a figure or prop).
     """
     if not 1 <= k <= scene.frames:
         raise ValueError(f"frame {k} outside 1..{scene.frames}")
@@ -144,7 +145,9 @@ def render_frame(
                 "visibility": visible / total,
             }
         )
-    if noise:
+    if sensor:
+        if p.blur_sigma > 0:
+            image = cv2.GaussianBlur(image, (0, 0), p.blur_sigma)
         image = add_noise(image, np.random.default_rng([scene.seed, 2, k]), sigma=p.noise_sigma)
     return image, rows, owner
 

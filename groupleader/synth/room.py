@@ -128,7 +128,9 @@ def add_noise(image: np.ndarray, rng: np.random.Generator, *, sigma: float) -> n
     """Additive Gaussian sensor noise, std ``sigma`` grey levels per channel; new uint8 array."""
     if sigma <= 0:
         return image.copy()
-    noisy = image.astype(np.int16) + np.rint(rng.normal(0.0, sigma, image.shape)).astype(np.int16)
+    # float32 draws: half the time of float64, and noise needs no more precision
+    noise = rng.standard_normal(image.shape, dtype=np.float32) * np.float32(sigma)
+    noisy = image.astype(np.int16) + np.rint(noise).astype(np.int16)
     return np.clip(noisy, 0, 255).astype(np.uint8)
 
 

@@ -44,7 +44,8 @@ DEFAULT_FRAMES: dict[str, int] = {
     "false-positive": 150,
 }
 
-# Speed ramp-up: a person reaches walking speed this many frames after starting.
+# A gesture raises the arm (and lowers it) over this many frames. Walking starts at full speed:
+# a ramp of sub-pixel steps would leave the GT box unchanged on the scripted start frame.
 RAMP_FRAMES = 4
 # Walking speed in px/frame: ~0.7 m/s for a 1.7 m person 200 px tall at 25 fps, a tour's pace.
 WALK = 1.8
@@ -96,7 +97,8 @@ class Actor:
 
 
 #: Light poster boards (x, y, w, h) painted on the wall before the scenario's figures are placed.
-POSTER_BOARDS: dict[str, tuple[int, int, int, int]] = {"false-positive": (470, 128, 140, 224)}
+#: The poster hangs above head height, so passers-by do not hide it and the group is not cut by it.
+POSTER_BOARDS: dict[str, tuple[int, int, int, int]] = {"false-positive": (478, 22, 124, 218)}
 
 
 @dataclass(frozen=True)
@@ -167,7 +169,7 @@ def build_script(name: str, rng: np.random.Generator, *, wall, floor, width: int
     r = lambda lo, hi: int(rng.integers(lo, hi + 1))  # noqa: E731 - inclusive int draw
     if name == "transitory":
         s = r(8, 12)
-        walk = 95
+        walk = 80  # the guide ends ~530 px: far enough from the edge for the HOG window
         c.add("guide", LEADER, 390, 442, moves=_walk(s, walk, WALK), gestures=(Gesture(s + walk + 8, s + walk + 32),))
         c.add("visitor-1", MEMBER, 275, 422, moves=_walk(s + r(4, 6), walk, WALK))
         c.add("visitor-2", MEMBER, 160, 458, moves=_walk(s + r(7, 9), walk, WALK))
@@ -188,11 +190,11 @@ def build_script(name: str, rng: np.random.Generator, *, wall, floor, width: int
         c.add("visitor-1", MEMBER, 150, 412)
         c.add("visitor-2", MEMBER, 262, 404, moves=_walk(out, 75, 1.5))
         c.add("guide", LEADER, 495, 446, facing=-1, gestures=(Gesture(g, g + 32), Gesture(g + 70, g + 100)))
-        c.add("visitor-3", MEMBER, -38, 452, moves=_walk(out + r(4, 8), 60, 1.5))
+        c.add("visitor-3", MEMBER, -15, 452, moves=_walk(out + r(4, 8), 60, 1.5))
         return Script(name, tuple(c.actors), props=(case,))
     if name == "all-move":
         s = r(6, 10)
-        walk = 95
+        walk = 80
         c.add("guide", LEADER, 390, 442, moves=_walk(s, walk, WALK))
         c.add("visitor-1", MEMBER, 275, 422, moves=_walk(s, walk, WALK))
         c.add("visitor-2", MEMBER, 160, 458, moves=_walk(s, walk, WALK))
@@ -200,7 +202,7 @@ def build_script(name: str, rng: np.random.Generator, *, wall, floor, width: int
         return Script(name, tuple(c.actors))
     if name == "cameraman":
         s = r(14, 18)
-        walk = 85
+        walk = 70
         c.add("guide", LEADER, 300, 442, moves=_walk(s, walk, 1.6), gestures=(Gesture(s + walk + 10, s + walk + 35),))
         c.add("visitor-1", MEMBER, 188, 424, moves=_walk(s + r(3, 5), walk, 1.6))
         c.add("visitor-2", MEMBER, 78, 458, moves=_walk(s + r(5, 7), walk, 1.6))
@@ -209,9 +211,9 @@ def build_script(name: str, rng: np.random.Generator, *, wall, floor, width: int
         c.add(
             "cameraman",
             NON_MEMBER,
-            418,
+            400,
             450,
-            moves=(Move(cs, cs + 29, 2.4), Move(cs + 30, s + walk - 1, 1.6)),
+            moves=(Move(cs, cs + 19, 2.4), Move(cs + 20, s + walk - 1, 1.6)),
         )
         return Script(name, tuple(c.actors))
     if name == "false-positive":
@@ -220,9 +222,9 @@ def build_script(name: str, rng: np.random.Generator, *, wall, floor, width: int
         c.add("visitor-1", MEMBER, 88, 440)
         c.add("guide", LEADER, 205, 452, gestures=(Gesture(g, g + 32), Gesture(g + 70, g + 95)))
         c.add("visitor-2", MEMBER, 322, 430, facing=-1)
-        c.add("poster", NON_MEMBER, poster[0] + poster[2] / 2, poster[1] + poster[3] - 14, height=196.0, static=True)
-        p0 = r(8, 12)
-        c.add("passer-by", NON_MEMBER, width + 45, 468, facing=-1, moves=_walk(p0, 150, -2.0))
+        c.add("poster", NON_MEMBER, poster[0] + poster[2] / 2, poster[1] + poster[3] - 12, height=184.0, static=True)
+        p0 = r(40, 46)
+        c.add("passer-by", NON_MEMBER, width + 45, 468, facing=-1, moves=_walk(p0, 150, -2.6))
         return Script(name, tuple(c.actors))
     raise KeyError(name)
 
@@ -249,8 +251,7 @@ def actor_track(actor: Actor, n: int) -> Track:
     vel = np.zeros((n, 2))
     for m in actor.moves:
         for k in range(max(2, m.start), min(n, m.stop) + 1):
-            ramp = min(1.0, (k - m.start + 1) / RAMP_FRAMES)
-            vel[k - 1] += (m.vx * ramp, m.vy * ramp)
+            vel[k - 1] += (m.vx, m.vy)
     xy = np.array([actor.x, actor.y]) + np.cumsum(vel, axis=0)
     speed = np.hypot(vel[:, 0], vel[:, 1])
     # one gait cycle (two steps) per half body height walked
