@@ -168,6 +168,15 @@ def trials() -> dict[str, dict]:
     add("box0.55x0.8", box_fraction=(0.55, 0.8))
     add("box0.45x0.7", box_fraction=(0.45, 0.7))
     add("scale1.03", scale=1.03)
+    # Stage 3: combine the stage-2 winners (box 0.55x0.8, padding 16, group 1), vary upscale.
+    base.update(box_fraction=(0.55, 0.8), padding=(16, 16))
+    add("c-box0.55x0.8-pad16")
+    add("c-pad16-group1", group_threshold=1)
+    add("c-pad16-box0.6x0.8", box_fraction=(0.6, 0.8))
+    add("c-pad16-box0.55x0.85", box_fraction=(0.55, 0.85))
+    add("c-pad16-up1.25", upscale=1.25)
+    add("c-pad16-up1.75", upscale=1.75)
+    add("c-pad16-scale1.05", scale=1.05)
     return grid
 
 

@@ -269,6 +269,74 @@ def demo(out_dir, scenario, seed, roles, sets, sampling_rate, no_video, quiet):
     click.echo(f"run folder: {out_dir} (annotated.mp4, detections.csv, leader.csv, params.json)")
 
 
+@cli.command()
+@click.argument("manifest", type=_PATH)
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Videos analysed at once, one process each, on this machine.")
+@click.option("--dask", "dask_address", metavar="SCHEDULER_ADDRESS",
+              help="Run one task per video on this Dask scheduler (tcp://host:8786) instead.")
+@click.option("--out", "out_dir", type=_PATH, help="Run folders OUT/<video name> [default: runs/<manifest name>].")
+@click.option("--roles-mode", type=click.Choice(["paper", "exponential", "ours"]), help="Role logic for analyze.")
+@click.option("--sampling-rate", type=click.IntRange(min=1), help="Keep every N-th labelled frame [default: manifest's].")
+@click.option("--format", "fmt", type=click.Choice(_EVAL_FORMATS), default="table", show_default=True)
+@click.option("--table", "which", type=click.Choice(["all", "table2", "detection", "roles", "confusion", "mot", "leader"]),
+              help="Which table [default: all; table2 for csv].")
+@click.option("--decimals", type=click.IntRange(0, 6), default=1, show_default=True, help="Digits of percentages.")
+@click.option("--quiet", "-q", is_flag=True, help="No per-video messages.")
+def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, fmt, which, decimals, quiet):
+    """Analyse every video of MANIFEST in parallel, then print the evaluation report.
+
+    Resumable: videos whose run folder is finished with the same parameters are skipped, an
+    interrupted one is redone. Run folders are byte-identical to a serial run's.
+    """
+    from groupleader.batch import run_batch
+    from groupleader.evaluation.commands import select_tables
+    from groupleader.evaluation.report import render
+
+    log = None if quiet else (lambda msg: click.echo(msg, err=True))
+    result = run_batch(manifest, out_dir=out_dir, workers=workers, dask=dask_address, roles_mode=roles_mode,
+                       sampling_rate=sampling_rate, log=log)
+    if log:
+        log(f"{len(result.analysed)} analysed, {len(result.skipped)} skipped, {result.seconds:.1f} s")
+        for ev in result.evaluations:
+            for warning in ev.warnings:
+                log(f"warning: {warning}")
+    click.echo(render(select_tables(result.evaluations, which, fmt), fmt, decimals=decimals,
+                      evals=result.evaluations), nl=False)
+
+
+@cli.command()
+@click.argument("scenario", required=False)
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), help="Folder for video.mp4, gt.csv, scene.json.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Scene seed (looks, jitter).")
+@click.option("--frames", type=click.IntRange(min=1), help="Number of frames [default: the scenario's].")
+@click.option("--shake", type=click.FloatRange(min=0), default=0.0, show_default=True, help="Camera shake in px.")
+@click.option("--list", "list_", is_flag=True, help="List the scenarios and exit.")
+def synth(scenario, out_dir, seed, frames, shake, list_):
+    """Render a synthetic museum SCENARIO with exact ground truth (video.mp4, gt.csv, scene.json).
+
+    Scenarios mirror the paper's cases (4.2, 6.4); `groupleader synth --list` names them.
+    """
+    from pathlib import Path
+
+    from groupleader.params import SynthParams
+    from groupleader.synth.render import render_scenario
+    from groupleader.synth.scenarios import DEFAULT_FRAMES, SCENARIOS
+
+    if list_:
+        for name, text in SCENARIOS.items():
+            click.echo(f"{name:16s} {DEFAULT_FRAMES[name]:4d} frames  {text}")
+        return
+    if scenario is None:
+        raise click.UsageError("missing SCENARIO (see --list)")
+    if scenario not in SCENARIOS:
+        raise click.BadParameter(f"unknown scenario {scenario!r}; one of {', '.join(SCENARIOS)}", param_hint="SCENARIO")
+    if out_dir is None:
+        raise click.UsageError("missing --out DIR")
+    out = render_scenario(scenario, Path(out_dir), seed=seed, frames=frames, params=SynthParams(shake_px=shake))
+    click.echo(f"{scenario} (seed {seed}) -> {out}: video.mp4, gt.csv, scene.json")
+
+
 def main() -> None:
     """Console entry point (``groupleader`` and ``python -m groupleader``)."""
     cli(obj={})

@@ -22,6 +22,7 @@ under-reacts to changes below about half a step (1%/frame), which then lag.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import cv2
@@ -32,15 +33,23 @@ from groupleader.params import DSSTParams
 Box = tuple[float, float, float, float]
 
 
-def _tent(n_pixels: int, cell_size: int) -> np.ndarray:
+@functools.lru_cache(maxsize=256)
+def _tent(n_pixels: int, cell_size: int, *, transposed: bool = False) -> np.ndarray:
     """(cells, pixels) bilinear pooling weights: each pixel shares itself between the two
-    nearest cell centres (Dalal-Triggs spatial interpolation), so features shift smoothly."""
+    nearest cell centres (Dalal-Triggs spatial interpolation), so features shift smoothly.
+    Cached (read-only): the same few chip sizes recur every frame. ``transposed`` gives the
+    (pixels, cells) matrix C-contiguous: OpenBLAS multiplies by a transposed view ~100x slower."""
     centres = (np.arange(n_pixels // cell_size) + 0.5) * cell_size - 0.5
     d = np.abs(np.arange(n_pixels)[None, :] - centres[:, None]) / cell_size
-    return np.maximum(0.0, 1.0 - d).astype(np.float32)
+    weights = np.maximum(0.0, 1.0 - d).astype(np.float32)
+    if transposed:
+        weights = np.ascontiguousarray(weights.T)
+    weights.flags.writeable = False
+    return weights
 
 
-def cell_features(patches: np.ndarray, *, cell_size: int, n_orientations: int) -> np.ndarray:
+def cell_features(patches: np.ndarray, *, cell_size: int, n_orientations: int,
+                  extra: np.ndarray | None = None) -> np.ndarray:
     """HOG-style cell features of grey patches.
 
     patches: (N, H, W) float32 grey in [0, 1], H and W multiples of ``cell_size``.
@@ -50,39 +59,57 @@ def cell_features(patches: np.ndarray, *, cell_size: int, n_orientations: int) -
     mean grey level minus 0.5.
     """
     n, h, w = patches.shape
-    gx = np.zeros_like(patches)
-    gy = np.zeros_like(patches)
-    gx[:, :, 1:-1] = patches[:, :, 2:] - patches[:, :, :-2]
-    gy[:, 1:-1, :] = patches[:, 2:, :] - patches[:, :-2, :]
-    mag = np.sqrt(gx * gx + gy * gy).ravel()
-    # Unsigned orientation in bin units [0, n_orientations).
-    theta = (np.arctan2(gy, gx) % np.pi * (n_orientations / np.pi)).ravel()
-    low = np.floor(theta).astype(np.int32)
+    k = n_orientations
+    gx = np.empty_like(patches)
+    gy = np.empty_like(patches)
+    np.subtract(patches[:, :, 2:], patches[:, :, :-2], out=gx[:, :, 1:-1])
+    np.subtract(patches[:, 2:, :], patches[:, :-2, :], out=gy[:, 1:-1, :])
+    gx[:, :, [0, -1]] = 0.0
+    gy[:, [0, -1], :] = 0.0
+    # OpenCV's polar conversion: ~0.01 degree accurate and far cheaper than arctan2 and %.
+    mag, angle = cv2.cartToPolar(gx.reshape(-1, w), gy.reshape(-1, w))
+    theta = angle.ravel() * np.float32(k / np.pi)  # signed angle in bins [0, 2k)
+    low = theta.astype(np.int32)
     frac = theta - low
-    low %= n_orientations
-    maps = np.zeros((n * h * w, n_orientations + 1), np.float32)
-    rows = np.arange(n * h * w)
-    maps[rows, low] = mag * (1.0 - frac)
-    maps[rows, (low + 1) % n_orientations] = mag * frac
-    maps[:, n_orientations] = patches.ravel()
-    maps = maps.reshape(n, h, w, n_orientations + 1)
-    ty, tx = _tent(h, cell_size), _tent(w, cell_size)
-    # Pool columns then rows: (N, H, W, K) -> (N, K, ch, cw).
-    pooled = np.einsum("nhwk,cw->nkhc", maps, tx)
-    pooled = np.einsum("nkhc,rh->nkrc", pooled, ty)
-    hist, grey = pooled[:, :n_orientations], pooled[:, n_orientations]
-    ch, cw = hist.shape[2:]
+    low %= k  # unsigned: opposite gradients share a bin
+    high = low + 1
+    high[high == k] = 0
+    mag = mag.ravel()
+    # Channel-major maps (K + 1, N * H * W): orientation votes, then grey. Flat indices: numpy
+    # scatters 1-D indices markedly faster than (row, column) pairs.
+    size = n * h * w
+    maps = np.zeros((k + 1) * size, np.float32)
+    pixels = np.arange(size, dtype=np.int32)
+    upper = mag * frac
+    maps[low * size + pixels] = mag - upper
+    maps[high * size + pixels] += upper
+    maps = maps.reshape(k + 1, size)
+    maps[k] = patches.ravel()
+    if extra is not None:  # (N, E, H, W) -> appended as cell means
+        maps = np.concatenate([maps, extra.transpose(1, 0, 2, 3).reshape(-1, size)], axis=0)
+    e = maps.shape[0] - k - 1
+    ty, txt = _tent(h, cell_size), _tent(w, cell_size, transposed=True)
+    ch, cw = ty.shape[0], txt.shape[1]
+    # Separable pooling as two plain matrix products: columns, then rows.
+    cols = (maps.reshape(-1, w) @ txt).reshape(k + 1 + e, n, h, cw)
+    rows = ty @ cols.transpose(2, 0, 1, 3).reshape(h, -1)  # (ch, (K + 1) N cw)
+    pooled = rows.reshape(ch, k + 1 + e, n, cw).transpose(2, 1, 0, 3)  # (N, K + 1, ch, cw)
+    hist, grey = pooled[:, :k], pooled[:, k]
     energy = (hist * hist).sum(axis=1)  # (N, ch, cw)
     # 3x3 neighbourhood sum of the energy, edges replicated: a cheap stand-in for HOG blocks.
     padded = np.pad(energy, ((0, 0), (1, 1), (1, 1)), mode="edge")
     block = sum(padded[:, i : i + ch, j : j + cw] for i in range(3) for j in range(3))
-    hist = np.minimum(hist / (np.sqrt(block / 9.0)[:, None] + 1e-4), 0.2)
-    norm = (ty.sum(axis=1)[:, None] * tx.sum(axis=1)[None, :])  # pooled weight per cell
-    grey = grey / norm - 0.5
-    return np.concatenate([hist, grey[:, None]], axis=1).astype(np.float32)
+    out = np.empty((n, k + 1 + e, ch, cw), np.float32)
+    np.minimum(hist / (np.sqrt(block / 9.0)[:, None] + 1e-4), 0.2, out=out[:, :k])
+    norm = ty.sum(axis=1)[:, None] * txt.sum(axis=0)[None, :]  # pooled weight per cell
+    out[:, k] = grey / norm - 0.5
+    if e:
+        out[:, k + 1 :] = pooled[:, k + 1 :] / norm
+    return out
 
 
-def crop_resized(image: np.ndarray, cx: float, cy: float, w: float, h: float, out_w: int, out_h: int):
+def crop_resized(image: np.ndarray, cx: float, cy: float, w: float, h: float, out_w: int, out_h: int,
+                 *, color: bool = False):
     """Cut the (w, h) region centred at (cx, cy) from ``image`` and resample to (out_h, out_w).
 
     image: (H, W, 3) uint8 BGR or (H, W) uint8 grey; only the region is converted, so the cost
@@ -108,7 +135,10 @@ def crop_resized(image: np.ndarray, cx: float, cy: float, w: float, h: float, ou
         region = cv2.copyMakeBorder(region, top, bottom, left, right, cv2.BORDER_REPLICATE)
     shrink = (x1 - x0) > out_w or (y1 - y0) > out_h
     patch = cv2.resize(region, (out_w, out_h), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
-    return _gray(patch), ((x0 + x1) / 2.0, (y0 + y1) / 2.0, (x1 - x0) / out_w, (y1 - y0) / out_h)
+    frame = ((x0 + x1) / 2.0, (y0 + y1) / 2.0, (x1 - x0) / out_w, (y1 - y0) / out_h)
+    if color and patch.ndim == 3:
+        return patch.astype(np.float32) * (1.0 / 255.0), frame
+    return _gray(patch), frame
 
 
 def _peak_offset(values: np.ndarray, index: int) -> float:
@@ -163,6 +193,8 @@ class DSSTTracker:
         # Chip resolution: the padded patch shrunk (never enlarged) so its longer side fits
         # max_chip_side, aspect kept; at least 2 cells per side.
         ratio = min(1.0, p.max_chip_side / float(pad.max()))
+        if p.max_chip_area:
+            ratio = min(1.0, math.sqrt(p.max_chip_area / float(pad.prod())))
         cells = np.maximum(2, np.round(pad * ratio / cs)).astype(int)
         self._chip = cells * cs  # (cw, ch) chip pixels
         self._chip_scale = pad / self._chip  # image px per chip px at scale 1
@@ -198,8 +230,15 @@ class DSSTTracker:
         """FFT of the windowed features of the padded patch: (C, ch, cw // 2 + 1) complex."""
         p = self.params
         size = self._chip * self._chip_scale * scale
-        patch, frame = crop_resized(image, cx, cy, size[0], size[1], int(self._chip[0]), int(self._chip[1]))
-        feats = cell_features(patch[None], cell_size=p.cell_size, n_orientations=p.n_orientations)[0]
+        color = p.color_weight > 0 and image.ndim == 3
+        patch, frame = crop_resized(image, cx, cy, size[0], size[1], int(self._chip[0]), int(self._chip[1]),
+                                    color=color)
+        extra = None
+        if color:
+            lab = cv2.cvtColor(patch, cv2.COLOR_BGR2Lab)
+            patch = lab[:, :, 0] * 0.01
+            extra = (lab[:, :, 1:].transpose(2, 0, 1) * (p.color_weight / 100.0))[None]
+        feats = cell_features(patch[None], cell_size=p.cell_size, n_orientations=p.n_orientations, extra=extra)[0]
         return np.fft.rfft2(feats * self._window), frame
 
     def _scale_features(self, image, cx, cy, scale):

@@ -61,6 +61,8 @@ class DSSTParams:
     cell_size: int = 4  # HOG cell in chip pixels (fDSST, Danelljan 2017); dlib: FHOG cell 1
     n_orientations: int = 9  # unsigned gradient-orientation bins (Dalal-Triggs HOG); dlib FHOG: 31 ch
     max_chip_side: int = 64  # padded patch resampled to <= this many px per side; dlib: 64x64 chip
+    max_chip_area: int = 0  # EXPERIMENT
+    color_weight: float = 0.0  # EXPERIMENT
     # Scale filter.
     n_scales: int = 33  # S, Danelljan 2014; dlib: 32
     scale_step: float = 1.02  # a, Danelljan 2014; dlib scale_pyramid_alpha = 1.02
@@ -107,24 +109,28 @@ class HOGParams:
     tuning"). Arguments of ``cv2.HOGDescriptor.detectMultiScale`` first, then our own steps.
     """
 
-    win_stride: tuple[int, int] = (8, 8)  # detectMultiScale winStride; OpenCV peopledetect.cpp: (8, 8)
-    padding: tuple[int, int] = (8, 8)  # detectMultiScale padding; pyimagesearch people detector: (8, 8)
-    scale: float = 1.05  # pyramid step; OpenCV peopledetect.cpp and pyimagesearch: 1.05
-    hit_threshold: float = 0.0  # SVM margin a window needs; OpenCV default 0
+    # "tuned" = chosen in benchmarks/hog_tuning.py (40 trials, README "HOG tuning").
+    win_stride: tuple[int, int] = (8, 8)  # detectMultiScale winStride; OpenCV peopledetect.cpp: (8, 8);
+    # (4, 4) finds a few more people in crowds at 3x the time and more false positives.
+    padding: tuple[int, int] = (16, 16)  # detectMultiScale padding; tuned (pyimagesearch uses (8, 8))
+    scale: float = 1.1  # pyramid step; tuned: 1.05 (OpenCV, pyimagesearch) scores the same at 2x the time
+    hit_threshold: float = 0.0  # SVM margin a window needs; OpenCV default 0, confirmed by tuning
     group_threshold: int = 2  # OpenCV finalThreshold/groupThreshold: min hits per cluster; default 2
-    use_meanshift_grouping: bool = False  # OpenCV default: groupRectangles, not mean shift
+    use_meanshift_grouping: bool = False  # OpenCV default: groupRectangles; mean shift lost most people
     # Our NMS after OpenCV's grouping (imutils/pyimagesearch people-detector recipe, overlap 0.65):
     # a box goes when more than this share of its own area lies inside a better-scored box.
     nms_overlap: float = 0.65
     min_score: float = 0.0  # boxes scoring below this SVM margin are dropped after grouping (ours)
     # Frame resize before detection, boxes mapped back; people shorter than ~96 px (the person
-    # inside the 128 px window) are missed at 1.0. shared/README: PETS needs ~1.5-2.
-    upscale: float = 1.0
+    # inside the 128 px window) are missed at 1.0. shared/README: PETS needs ~1.5-2. Tuned: 1.5
+    # for all footage (TUD, people 130-300 px, scores the same at 1.0 in half the time).
+    upscale: float = 1.5
     max_width: int | None = None  # cap on the resized width (px) so big frames stay affordable
-    # Share (w, h) of the detection window the person fills: Dalal & Triggs (2005) train on
-    # 64x128 windows with 16 px margin on all four sides (32x96 person); boxes are shrunk about
-    # their centre to this so they compare with tight ground-truth boxes. (1, 1) = raw windows.
-    box_fraction: tuple[float, float] = (0.5, 0.75)
+    # Share (w, h) of the detection window the person fills, boxes shrunk about their centre so
+    # they compare with tight ground-truth boxes; (1, 1) = raw windows, which miss IoU 0.5 nearly
+    # always. Dalal & Triggs (2005) train 64x128 windows with 16 px margin on every side (a 32x96
+    # person = (0.5, 0.75)); tuned (0.55, 0.8).
+    box_fraction: tuple[float, float] = (0.55, 0.8)
 
 
 @dataclass(frozen=True)
@@ -204,6 +210,40 @@ class PipelineParams:
 
     #: Run the leader tracker and heading (paper 5); off leaves leader.csv empty.
     track_leader: bool = True
+    # --- speed options (issue 8; benchmarks/README.md "Speed"). Each changes results only where
+    # its comment says so; evaluate shows what it costs in accuracy.
+    #: Run HOG (3.2) on every this-many-th frame, counted from the first frame read; between, boxes
+    #: are carried by ``propagate``. Seed 001 runs its detector every k frames and a Lucas-Kanade
+    #: tracker between. 1 = every frame, as the paper.
+    detect_every: int = 1
+    #: Boxes on frames between detections: ``lk`` (pyramidal Lucas-Kanade on Shi-Tomasi corners
+    #: in each box, median shift and scale; seed 001 Fig. 3), ``hold`` (the last boxes) or ``none``.
+    propagate: str = "lk"
+    #: Where HOG looks: ``frame`` (everywhere, the paper) or ``motion`` (the motion box of 4.1 grown
+    #: by one detection window; the whole frame on frames without a motion box).
+    detect_regions: str = "frame"
+    #: Threads running HOG on frames in flight (OpenCV releases the GIL). Results are consumed in
+    #: frame order, so they do not depend on this; 0 = HOG in the calling thread.
+    hog_threads: int = 0
+    #: Frames decoded ahead by a decode thread into a bounded queue; 0 = decode in the calling thread.
+    decode_ahead: int = 0
+    # Lucas-Kanade propagation (``propagate = "lk"``): OpenCV lk_track.py sample values.
+    lk_window: int = 15  # calcOpticalFlowPyrLK winSize (px); OpenCV sample: 15
+    lk_levels: int = 2  # pyramid levels; OpenCV sample: 2
+    lk_max_corners: int = 20  # Shi-Tomasi corners per box (goodFeaturesToTrack maxCorners); LK cost ~ corners
+    lk_min_points: int = 4  # fewer points followed than this: the box stays where it was
+    lk_fb_error: float = 1.0  # forward-backward error (px) above which a point is dropped (OpenCV sample: 1; 0 = no check)
+    lk_scale_range: tuple[float, float] = (0.95, 1.05)  # per-frame scale change clamped to this
+
+    def __post_init__(self) -> None:
+        if self.detect_every < 1:
+            raise ValueError(f"pipeline.detect_every must be >= 1, got {self.detect_every}")
+        if self.propagate not in ("lk", "hold", "none"):
+            raise ValueError(f"pipeline.propagate must be lk, hold or none, got {self.propagate!r}")
+        if self.detect_regions not in ("frame", "motion"):
+            raise ValueError(f"pipeline.detect_regions must be frame or motion, got {self.detect_regions!r}")
+        if self.hog_threads < 0 or self.decode_ahead < 0:
+            raise ValueError("pipeline.hog_threads and pipeline.decode_ahead must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -216,6 +256,9 @@ class SynthParams:
     #: Gaussian sensor noise, std in grey levels per channel (ours): enough that three-frame
     #: differencing (4.1) must threshold it away, small enough not to hide a gesture.
     noise_sigma: float = 2.0
+    #: Lens blur before the noise, Gaussian std in px (ours): without it the figures' hard
+    #: polygon edges plus white noise cost default HOG ~10 points of recall (benchmarks/README).
+    blur_sigma: float = 0.7
     #: Camera shake amplitude in px (0 = tripod, as the paper's fixed camera); integer offsets.
     shake_px: float = 0.0
 

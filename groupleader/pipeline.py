@@ -2,15 +2,25 @@
 
 source -> motion (4.1) -> people (3.2) -> matching (3.2) -> activeness filter + roles (4.2, 6.6)
 -> leader tracker and heading (5) -> FrameResult -> writers.
+
+Speed options (``PipelineParams``, issue 8): HOG on every k-th frame with Lucas-Kanade
+propagation between (``groupleader.propagate``), HOG restricted to the motion box, HOG on worker
+threads over frames in flight, and a decode thread (``groupleader.schedule``).
 """
 
 from __future__ import annotations
 
 import signal
+import time
+from collections import deque
 from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
+import numpy as np
 from tqdm import tqdm
 
 from groupleader.errors import GroupleaderError
@@ -19,9 +29,11 @@ from groupleader.motion import MotionDetector, box_motion
 from groupleader.outputs import RunWriter
 from groupleader.params import AnalyzeParams, RoleParams, to_dict
 from groupleader.people import PeopleDetector
+from groupleader.propagate import BoxPropagator
 from groupleader.roles.common import ActivenessFilter
+from groupleader.schedule import is_keyframe, prefetch
 from groupleader.sources import Source, open_source
-from groupleader.types import LEADER, Frame, FrameResult
+from groupleader.types import LEADER, Detections, Frame, FrameResult, MotionBox
 
 
 def make_role_logic(params: RoleParams):
@@ -41,63 +53,166 @@ def make_role_logic(params: RoleParams):
     raise ValueError(f"unknown role logic {params.mode!r}; use paper, exponential or ours")
 
 
-def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams()) -> Iterator[FrameResult]:
+class _Clock:
+    """Adds the wall time of each stage into ``totals[name]`` (seconds), when given."""
+
+    def __init__(self, totals: dict[str, float] | None):
+        self.totals = totals
+
+    @contextmanager
+    def __call__(self, name: str):
+        if self.totals is None:
+            yield
+            return
+        began = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.totals[name] = self.totals.get(name, 0.0) + time.perf_counter() - began
+
+
+@dataclass
+class _InFlight:
+    """A frame whose motion box is known, waiting for its detections (in frame order)."""
+
+    frame: Frame
+    box: MotionBox | None
+    mask: np.ndarray | None
+    key: bool  # HOG runs on this frame; otherwise boxes are propagated onto it
+    future: Future | None = None
+
+
+def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
+        stage_times: dict[str, float] | None = None) -> Iterator[FrameResult]:
     """Run every stage over ``frames``; yields one FrameResult per frame, in order.
 
     The motion box of frame t needs frame t+1 (4.1), and the role logic may hold frames back
     while it decides the state (4.2), so results come out a little behind the input; nothing
-    but those few frames is held.
+    but those few frames (plus, with the speed options of :class:`PipelineParams`, at most
+    ``hog_threads * detect_every`` frames in flight and ``decode_ahead`` decoded ones) is held.
+
+    HOG is stateless, so running it on other threads or ahead of time changes nothing; every
+    stateful stage runs here, on frames in order, so results do not depend on thread timing.
+    ``stage_times``: when given, wall seconds per stage are added into it (``decode``, ``motion``,
+    ``hog``, ``propagate``, ``matching``, ``roles``, ``leader``).
     """
+    sched = params.pipeline
+    clock = _Clock(stage_times)
     motion = MotionDetector(params=params.motion)
     people = PeopleDetector(params=params.hog)
     matcher = Matcher(params=params.matching)
     activeness = ActivenessFilter(params=params.roles)
     roles = make_role_logic(params.roles)
+    propagator = BoxPropagator(params=sched) if sched.detect_every > 1 and sched.propagate == "lk" else None
     leader = None
-    if params.pipeline.track_leader:
+    if sched.track_leader:
         from groupleader.leader import LeaderTracker
 
         leader = LeaderTracker(dsst=params.dsst, heading=params.heading)
+    executor = ThreadPoolExecutor(sched.hog_threads, thread_name_prefix="groupleader-hog") if sched.hog_threads else None
+    # Enough frames in flight that every HOG thread has a keyframe to work on.
+    lookahead = sched.hog_threads * sched.detect_every if executor is not None else 0
     waiting: dict[int, tuple[Frame, list]] = {}  # frames the role logic has not released yet
     motion_boxes: dict[int, object] = {}
-    previous: tuple[Frame, object] | None = None  # the frame whose motion box needs the next one
+    pending: deque[_InFlight] = deque()
+    previous: tuple[Frame, bool] | None = None  # the frame whose motion box needs the next one
+    carried: dict[str, object] = {"dets": Detections.empty(), "gray": None}  # last frame's boxes, grey
+
+    def detect(frame: Frame, box: MotionBox | None) -> Detections:
+        if sched.detect_regions == "motion" and box is not None:
+            return people.detect_regions(frame.image, [box.as_xywh()])
+        return people.detect(frame.image)
 
     def finish(released) -> Iterator[FrameResult]:
         for index, dets in released:
             frame, history = waiting.pop(index)
-            activeness.observe(dets, index)
+            with clock("roles"):
+                activeness.observe(dets, index)
             state = None
             if leader is not None:
-                is_leader = dets.roles == LEADER
-                box = tuple(map(float, dets.xywh[is_leader][0])) if is_leader.any() else None
-                state = leader.update(frame, box)
+                with clock("leader"):
+                    is_leader = dets.roles == LEADER
+                    box = tuple(map(float, dets.xywh[is_leader][0])) if is_leader.any() else None
+                    state = leader.update(frame, box)
             yield FrameResult(frame, motion_boxes.pop(index, None), dets, history, state)
 
-    def categorise(frame: Frame, dets, box, mask) -> Iterator[FrameResult]:
-        motion_boxes[frame.index] = box
-        dets.motion = box_motion(mask, dets.xywh)
-        matched = matcher.update(dets, frame.index)
-        matched = matched[activeness.keep(matched)]
-        waiting[frame.index] = (frame, matcher.missing_boxes(frame.index))
-        yield from finish(roles.update(frame.index, matched, box))
+    def settle(item: _InFlight) -> Iterator[FrameResult]:
+        """Detections of the oldest frame in flight (HOG or propagated), then matching and roles."""
+        frame = item.frame
+        gray = None
+        if propagator is not None:
+            with clock("propagate"):
+                gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
+        if item.key:
+            with clock("hog"):
+                dets = item.future.result() if item.future is not None else detect(frame, item.box)
+        elif propagator is not None:
+            with clock("propagate"):
+                dets = propagator.update(carried["gray"], gray, carried["dets"])
+        elif sched.propagate == "hold":
+            dets = Detections(carried["dets"].xywh.copy(), carried["dets"].scores.copy())
+        else:
+            dets = Detections.empty()
+        carried.update(dets=dets, gray=gray)
+        motion_boxes[frame.index] = item.box
+        with clock("matching"):
+            dets.motion = box_motion(item.mask, dets.xywh)
+            matched = matcher.update(dets, frame.index)
+        with clock("roles"):
+            matched = matched[activeness.keep(matched)]
+            waiting[frame.index] = (frame, matcher.missing_boxes(frame.index))
+            released = roles.update(frame.index, matched, item.box)
+        yield from finish(released)
 
+    def enqueue(frame: Frame, key: bool, box, mask) -> Iterator[FrameResult]:
+        item = _InFlight(frame, box, mask, key)
+        if key and executor is not None:
+            item.future = executor.submit(detect, frame, box)
+        pending.append(item)
+        while len(pending) > lookahead:
+            yield from settle(pending.popleft())
+
+    def drain() -> Iterator[FrameResult]:
+        while pending:
+            yield from settle(pending.popleft())
+
+    source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else iter(frames)
+    position = 0
     try:
-        for frame in frames:
-            box = motion.update(frame.image)  # the box of the previous frame
-            dets = people.detect(frame.image)
-            if previous is not None:
-                yield from categorise(previous[0], previous[1], box, motion.last_mask)
-            previous = (frame, dets)
-    except (Exception, KeyboardInterrupt):
-        # A source failing part-way (or Ctrl-C): release what was computed, then re-raise, so
-        # the writers keep every frame decoded before the failure.
+        try:
+            while True:
+                with clock("decode"):
+                    frame = next(source, None)
+                if frame is None:
+                    break
+                with clock("motion"):
+                    box = motion.update(frame.image)  # the box of the previous frame
+                if previous is not None:
+                    (before, key), previous = previous, None  # never enqueued twice, even on failure
+                    yield from enqueue(before, key, box, motion.last_mask)
+                previous = (frame, is_keyframe(position, sched.detect_every))
+                position += 1
+        except (Exception, KeyboardInterrupt):
+            # A source failing part-way (or Ctrl-C): release what was computed, then re-raise, so
+            # the writers keep every frame decoded before the failure.
+            try:
+                if previous is not None:
+                    yield from enqueue(previous[0], previous[1], None, None)
+                yield from drain()
+            except Exception:  # the frames in flight failed too: keep what was released
+                pass
+            yield from finish(roles.flush())
+            raise
         if previous is not None:
-            yield from categorise(previous[0], previous[1], None, None)
+            yield from enqueue(previous[0], previous[1], None, None)
+        yield from drain()
         yield from finish(roles.flush())
-        raise
-    if previous is not None:
-        yield from categorise(previous[0], previous[1], None, None)
-    yield from finish(roles.flush())
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+        close = getattr(source, "close", None)
+        if close is not None:
+            close()
 
 
 class _Terminated(GroupleaderError):

@@ -1,0 +1,173 @@
+"""Many videos at once: ``groupleader batch MANIFEST`` (issue 8; not in the paper).
+
+Every video of a dataset manifest (the format of ``datasets/real.toml``, read by
+:func:`groupleader.evaluation.manifest.read_manifest`) is analysed into ``OUT/<video name>/``,
+on worker processes of this machine (``workers``) or as one task per video on a Dask distributed
+cluster (``dask`` = scheduler address), then everything is scored into the same report as
+``groupleader evaluate --manifest``.
+
+Resumable: a video whose run folder is finished (``params.json`` present, not ``"partial"``, and
+made with the same parameters; :func:`groupleader.evaluation.runner.can_reuse`) is skipped; an
+interrupted one is redone from its first frame. Each video is analysed exactly as ``analyze``
+would, by one process, so the run folders are byte-identical to a serial run's whatever the
+number of workers. On a cluster the workers read the sources and write the run folders by the
+same paths, so those must be on a file system every worker shares.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+from groupleader.errors import InputError, ProcessingError
+from groupleader.evaluation.manifest import Manifest, VideoSpec, read_manifest
+from groupleader.evaluation.metrics import VideoEvaluation
+from groupleader.evaluation.runner import can_reuse, default_runs_dir, evaluate_video, run_params
+from groupleader.params import AnalyzeParams, EvalParams
+
+
+@dataclass(frozen=True)
+class Job:
+    """One video to analyse: where from, into which folder, with which parameters."""
+
+    name: str
+    source: str
+    out_dir: str
+    params: AnalyzeParams
+    start: int = 1
+    end: int | None = None
+
+
+@dataclass
+class BatchResult:
+    """What :func:`run_batch` did: the evaluations (manifest order) and which videos it ran."""
+
+    evaluations: list[VideoEvaluation]
+    analysed: list[str]
+    skipped: list[str]
+    seconds: float
+
+
+def analyze_job(job: Job, *, opencv_threads: int | None = None) -> str:
+    """Run analyze for one job (in a worker process or a Dask task); returns the run folder.
+
+    ``opencv_threads`` caps OpenCV's own thread pool so N workers on N cores do not fight over
+    them; it changes no result (HOG output is sorted before NMS, see people.py).
+    """
+    if opencv_threads is not None:
+        import cv2
+
+        cv2.setNumThreads(opencv_threads)
+    from groupleader.pipeline import analyze
+
+    analyze(job.source, out_dir=Path(job.out_dir), params=job.params, render_video=False, progress=False,
+            start=job.start, end=job.end)
+    return job.out_dir
+
+
+def plan(manifest: Manifest, out_root: Path, *, roles_mode: str | None = None) -> list[Job]:
+    """One Job per manifest video, in manifest order; bad overrides are an InputError."""
+    jobs = []
+    for video in manifest.videos:
+        params = run_params(video, roles_mode=roles_mode, where=manifest.path)
+        jobs.append(Job(video.name, str(video.source), str(out_root / video.name), params, video.start, video.end))
+    return jobs
+
+
+def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> list[str]:
+    """Jobs on ``workers`` processes (1: in this process); returns the names of failed jobs."""
+    failed = []
+    if workers <= 1:
+        for job in jobs:
+            began = time.perf_counter()
+            try:
+                analyze_job(job)
+            except (Exception, KeyboardInterrupt) as exc:
+                if isinstance(exc, KeyboardInterrupt):
+                    raise
+                failed.append(job.name)
+                log(f"{job.name}: failed: {exc}")
+                continue
+            log(f"{job.name}: analysed in {time.perf_counter() - began:.1f} s")
+        return failed
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    # spawn, not fork: the parent may hold threads (OpenCV's pool, a decode thread) that fork copies badly.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        began = time.perf_counter()
+        futures = {pool.submit(analyze_job, job, opencv_threads=threads): job for job in jobs}
+        for future in as_completed(futures):
+            job = futures[future]
+            try:
+                future.result()
+            except Exception as exc:
+                failed.append(job.name)
+                log(f"{job.name}: failed: {exc}")
+                continue
+            log(f"{job.name}: analysed ({time.perf_counter() - began:.1f} s since start)")
+    return failed
+
+
+def _run_dask(jobs: list[Job], address: str, log: Callable[[str], None]) -> list[str]:
+    """One Dask task per job on the cluster at ``address``; returns the names of failed jobs."""
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError:
+        raise InputError(address, "--dask needs the dask extra: pip install 'groupleader[dask]'") from None
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise InputError(address, f"cannot reach the Dask scheduler ({exc})") from None
+    failed = []
+    try:
+        # pure=False: a task is a side effect (a run folder), never to be deduplicated or cached.
+        futures = {client.submit(analyze_job, job, key=f"groupleader-analyze-{k}-{job.name}", pure=False): job
+                   for k, job in enumerate(jobs)}
+        for future in dask_completed(list(futures)):
+            job = futures[future]
+            try:
+                future.result()
+            except Exception as exc:
+                failed.append(job.name)
+                log(f"{job.name}: failed: {exc}")
+                continue
+            log(f"{job.name}: analysed on the cluster")
+    finally:
+        client.close()
+    return failed
+
+
+def run_batch(manifest: str | Path | Manifest, *, out_dir: Path | None = None, workers: int = 1,
+              dask: str | None = None, roles_mode: str | None = None, sampling_rate: int | None = None,
+              params: EvalParams = EvalParams(), log: Callable[[str], None] | None = None) -> BatchResult:
+    """Analyse every video of ``manifest`` not finished yet, then score them all.
+
+    ``workers``: processes on this machine (1 = serially, in this process). ``dask``: a Dask
+    scheduler address (``tcp://host:8786``) instead. Runs go to ``out_dir/<video name>``
+    (default ``runs/<manifest name>``). A video that fails is reported by a ProcessingError
+    after the others have finished; its folder stays marked partial and is redone next time.
+    """
+    log = log or (lambda message: None)
+    m = manifest if isinstance(manifest, Manifest) else read_manifest(manifest)
+    if workers < 1:
+        raise InputError(m.path, f"--workers must be >= 1, got {workers}")
+    out_root = Path(out_dir) if out_dir is not None else default_runs_dir(m)
+    began = time.perf_counter()
+    jobs = plan(m, out_root, roles_mode=roles_mode)
+    todo = [job for job in jobs if not can_reuse(Path(job.out_dir), job.params)]
+    skipped = [job.name for job in jobs if job not in todo]
+    for name in skipped:
+        log(f"{name}: finished earlier, skipped")
+    if todo:
+        failed = _run_dask(todo, dask, log) if dask else _run_local(todo, workers, log)
+        if failed:
+            raise ProcessingError(f"{len(failed)} of {len(todo)} videos failed: {', '.join(failed)} "
+                                  "(their run folders are marked partial; run batch again to redo them)")
+    videos: dict[str, VideoSpec] = {v.name: v for v in m.videos}
+    evals = [evaluate_video(videos[job.name], Path(job.out_dir), params=params, sampling_rate=sampling_rate)
+             for job in jobs]
+    return BatchResult(evals, [job.name for job in todo], skipped, time.perf_counter() - began)

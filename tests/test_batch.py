@@ -1,0 +1,126 @@
+"""``groupleader batch``: parallel, resumable, byte-identical to a serial run, and on Dask.
+
+A tiny manifest of three synthetic image folders (five frames each of the synthetic museum
+scene, native CSV ground truth), analysed with a fast HOG setting.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import pytest
+from click.testing import CliRunner
+
+from groupleader.batch import run_batch
+from groupleader.cli import cli
+
+TABLES = ("detections.csv", "motion.csv", "leader.csv", "params.json")
+FRAMES = 5
+
+
+@pytest.fixture(scope="module")
+def manifest(tmp_path_factory) -> Path:
+    from groupleader.synth.render import iter_scenario_frames
+
+    root = tmp_path_factory.mktemp("tiny")
+    lines = ['name = "tiny"']
+    frames = list(iter_scenario_frames("transitory", frames=3 * FRAMES))
+    for v in range(3):
+        name = f"clip{v + 1}"
+        folder = root / name / "img"
+        folder.mkdir(parents=True)
+        gt = ["frame,id,x,y,w,h,role"]
+        for k, (_, image, rows) in enumerate(frames[v * FRAMES:(v + 1) * FRAMES], start=1):
+            cv2.imwrite(str(folder / f"{k:06d}.png"), image)
+            gt += [f"{k},{r['id']},{r['x']},{r['y']},{r['w']},{r['h']},{r['role']}" for r in rows]
+        (root / name / "gt.csv").write_text("\n".join(gt) + "\n")
+        lines += ["[[video]]", f'name = "{name}"', f'source = "{name}/img"', f'gt = "{name}/gt.csv"',
+                  'state = "transitory"',
+                  'params = { "hog.scale" = 1.2, "hog.max_width" = 480, "pipeline.detect_every" = 2 }']
+    path = root / "tiny.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def tables(out: Path) -> dict[str, bytes]:
+    return {f"{d.name}/{t}": (d / t).read_bytes() for d in sorted(out.iterdir()) for t in TABLES}
+
+
+@pytest.fixture(scope="module")
+def serial(manifest, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    result = run_batch(manifest, out_dir=out, workers=1)
+    return out, result
+
+
+def test_serial_batch_analyses_every_video(serial):
+    out, result = serial
+    assert result.analysed == ["clip1", "clip2", "clip3"] and result.skipped == []
+    assert [ev.name for ev in result.evaluations] == ["clip1", "clip2", "clip3"]
+    for name in result.analysed:
+        meta = json.loads((out / name / "params.json").read_text())
+        assert meta["frames_processed"] == FRAMES and meta["partial"] is False
+    # The synthetic people are found: the comparisons below are about real detections.
+    assert sum(len((out / n / "detections.csv").read_text().splitlines()) - 1 for n in result.analysed) > 0
+
+
+def test_two_workers_give_the_same_bytes(manifest, serial, tmp_path):
+    out, _ = serial
+    result = run_batch(manifest, out_dir=tmp_path / "par", workers=2)
+    assert sorted(result.analysed) == ["clip1", "clip2", "clip3"]
+    assert tables(tmp_path / "par") == tables(out)
+
+
+def test_finished_videos_are_skipped_and_partial_ones_redone(manifest, serial, tmp_path):
+    out, _ = serial
+    import shutil
+
+    copy = tmp_path / "resume"
+    shutil.copytree(out, copy)
+    meta_path = copy / "clip2" / "params.json"
+    meta = json.loads(meta_path.read_text())
+    meta["partial"] = True  # as an interrupted run leaves it
+    meta_path.write_text(json.dumps(meta))
+    (copy / "clip2" / "detections.csv").write_text("frame,track_id,x,y,w,h,score,role,tag\n")
+    (copy / "clip3" / "params.json").unlink()  # killed before params.json was written
+    stamp = (copy / "clip1" / "detections.csv").stat().st_mtime_ns
+    result = run_batch(manifest, out_dir=copy, workers=1)
+    assert result.skipped == ["clip1"] and result.analysed == ["clip2", "clip3"]
+    assert (copy / "clip1" / "detections.csv").stat().st_mtime_ns == stamp
+    assert tables(copy) == tables(out)
+
+
+def test_changed_parameters_are_not_reused(manifest, serial, tmp_path):
+    out, _ = serial
+    import shutil
+
+    copy = tmp_path / "other"
+    shutil.copytree(out, copy)
+    result = run_batch(manifest, out_dir=copy, workers=1, roles_mode="exponential")
+    assert result.analysed == ["clip1", "clip2", "clip3"]
+    assert json.loads((copy / "clip1" / "params.json").read_text())["params"]["roles"]["mode"] == "exponential"
+
+
+def test_cli_prints_the_report_and_skips_on_rerun(manifest, serial, tmp_path):
+    out, _ = serial
+    result = CliRunner().invoke(cli, ["batch", str(manifest), "--out", str(out), "--table", "table2"])
+    assert result.exit_code == 0, result.output
+    assert "Categorization - Accuracy test" in result.output and "clip3" in result.output
+    assert "0 analysed, 3 skipped" in result.output
+    bad = CliRunner().invoke(cli, ["batch", str(tmp_path / "missing.toml")])
+    assert bad.exit_code == 2 and "missing.toml" in bad.output
+
+
+def test_dask_local_cluster_equals_serial(manifest, serial, tmp_path):
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    out, _ = serial
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        result = run_batch(manifest, out_dir=tmp_path / "dask", dask=cluster.scheduler_address)
+    assert sorted(result.analysed) == ["clip1", "clip2", "clip3"]
+    assert tables(tmp_path / "dask") == tables(out)
+    assert [ev.accuracy for ev in result.evaluations] == [ev.accuracy for ev in serial[1].evaluations]
