@@ -2,7 +2,8 @@
 
 Each trial is one :class:`groupleader.params.HOGParams`; it runs on every 3rd-5th frame of the
 four shared MOT sequences and is scored per sequence against ``gt/gt.txt``: detections and
-ground-truth boxes are matched one-to-one per frame (Hungarian, IoU >= 0.5) and recall,
+ground-truth boxes are matched one-to-one per frame (Hungarian, IoU >= 0.5, with
+:func:`groupleader.evaluation.matching.associate`, as ``evaluate`` does) and recall,
 precision and F1 are counted over the sampled frames. Ground-truth rows with conf 0 (MOT's
 "ignore", only in PETS09-S2L1) are neither required nor counted against a detection that hits
 them. Time is CPU ms per frame of ``PeopleDetector.detect`` (``time.process_time``) with OpenCV
@@ -29,8 +30,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
+from groupleader.evaluation.matching import associate, iou_matrix
 from groupleader.params import HOGParams
 from groupleader.people import PeopleDetector
 
@@ -81,30 +82,12 @@ def load_gt(name: str) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(N, M) IoU of xywh boxes a (N, 4) and b (M, 4)."""
-    ax2, ay2 = a[:, 0] + a[:, 2], a[:, 1] + a[:, 3]
-    bx2, by2 = b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]
-    iw = np.clip(np.minimum(ax2[:, None], bx2[None]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
-    ih = np.clip(np.minimum(ay2[:, None], by2[None]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
-    inter = iw * ih
-    union = (a[:, 2] * a[:, 3])[:, None] + (b[:, 2] * b[:, 3])[None] - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1), 0.0)
-
-
 def match_counts(det: np.ndarray, gt: np.ndarray, ignored: np.ndarray) -> tuple[int, int, int]:
     """(true positives, false positives, misses) of one frame, one-to-one at IoU >= 0.5."""
-    tp = 0
-    unmatched = np.ones(len(det), dtype=bool)
-    if len(det) and len(gt):
-        iou = iou_matrix(det, gt)
-        rows, cols = linear_sum_assignment(np.where(iou >= IOU_MIN, -iou, 1.0))
-        good = iou[rows, cols] >= IOU_MIN
-        tp = int(good.sum())
-        unmatched[rows[good]] = False
-    if len(ignored) and unmatched.any():
-        unmatched[unmatched] = iou_matrix(det[unmatched], ignored).max(axis=1) < IOU_MIN
-    return tp, int(unmatched.sum()), len(gt) - tp
+    matches, false_pos, misses = associate(det, gt, iou_threshold=IOU_MIN)
+    if len(ignored) and len(false_pos):
+        false_pos = false_pos[iou_matrix(det[false_pos], ignored).max(axis=1) < IOU_MIN]
+    return len(matches), len(false_pos), len(misses)
 
 
 # Filled in the parent before the pool forks, so workers share the decoded frames.

@@ -12,9 +12,11 @@ once for translation (2-D, over a padded patch) and once for scale (1-D, over S 
 
 Differences from dlib (``dlib/image_processing/correlation_tracker.h``), which uses a 64x64 chip
 of 1.4x the box (aspect stretched), 31-channel FHOG at cell size 1 plus grey, an exp(-d/3)
-target, lambda 0.001 and 32 scales of 23x23 chips: we keep the chip's aspect ratio, pool
-gradient-orientation histograms in 4x4 cells (as fDSST, Danelljan et al. TPAMI 2017) plus grey,
-use the paper's Gaussian target, lambda 0.01 and 33 scales, interpolate both peaks, and correlate
+target, lambda 0.001 and 32 scales of 23x23 chips: we keep the chip's aspect ratio and bound its
+area (not its side, so tall narrow people keep enough cells across), pool gradient-orientation
+histograms in 4x4 cells (as fDSST, Danelljan et al. TPAMI 2017) plus lightness and two colour
+channels (Lab a*, b*: crossing pedestrians differ more in colour than in shape), use the paper's
+Gaussian target, lambda 0.01 and 33 scales, interpolate both peaks, and correlate
 a second time at the estimate (``refine_steps``) for sub-pixel accuracy. All parameters are in
 :class:`groupleader.params.DSSTParams`. Known limit: like the paper's method, the scale filter
 under-reacts to changes below about half a step (1%/frame), which then lag.
@@ -56,7 +58,8 @@ def cell_features(patches: np.ndarray, *, cell_size: int, n_orientations: int,
     Returns (N, n_orientations + 1, H / cell, W / cell) float32: unsigned gradient-orientation
     histograms (magnitude-weighted, bilinear in orientation and space) normalised by the gradient
     energy of the 3x3 cell neighbourhood and truncated at 0.2 (Dalal-Triggs), plus the cell's
-    mean grey level minus 0.5.
+    mean grey level minus 0.5, plus (when given) the cell means of the ``extra`` channels
+    (N, E, H, W) float32, e.g. colour: then (N, n_orientations + 1 + E, H / cell, W / cell).
     """
     n, h, w = patches.shape
     k = n_orientations
@@ -114,9 +117,10 @@ def crop_resized(image: np.ndarray, cx: float, cy: float, w: float, h: float, ou
 
     image: (H, W, 3) uint8 BGR or (H, W) uint8 grey; only the region is converted, so the cost
     does not grow with the frame. The region is snapped to whole pixels (edges replicated outside
-    the image). Returns the grey patch (out_h, out_w) float32 in [0, 1] and the snapped region's
-    true centre and pixel size
-    ``(cx', cy', sx, sy)`` so that chip pixel offsets map back exactly: image = c' + d * s.
+    the image). Returns the grey patch (out_h, out_w) float32 in [0, 1] (with ``color`` and a BGR
+    image: the BGR patch (out_h, out_w, 3) float32 in [0, 1]) and the snapped region's true centre
+    and pixel size ``(cx', cy', sx, sy)`` so that chip pixel offsets map back exactly:
+    image = c' + d * s.
     """
     x0 = int(math.floor(cx - w / 2.0 + 0.5))
     y0 = int(math.floor(cy - h / 2.0 + 0.5))
@@ -190,11 +194,10 @@ class DSSTTracker:
         cs = p.cell_size
         self._base = np.array([w, h], float)  # target size at scale 1
         pad = self._base * (1.0 + p.padding)
-        # Chip resolution: the padded patch shrunk (never enlarged) so its longer side fits
-        # max_chip_side, aspect kept; at least 2 cells per side.
-        ratio = min(1.0, p.max_chip_side / float(pad.max()))
-        if p.max_chip_area:
-            ratio = min(1.0, math.sqrt(p.max_chip_area / float(pad.prod())))
+        # Chip resolution: the padded patch shrunk (never enlarged) so its area fits
+        # max_chip_area, aspect kept (a tall narrow person gets as many cells as a square
+        # target, not a quarter of them); at least 2 cells per side.
+        ratio = min(1.0, math.sqrt(p.max_chip_area / float(pad.prod())))
         cells = np.maximum(2, np.round(pad * ratio / cs)).astype(int)
         self._chip = cells * cs  # (cw, ch) chip pixels
         self._chip_scale = pad / self._chip  # image px per chip px at scale 1
@@ -227,7 +230,12 @@ class DSSTTracker:
 
     # --- features --------------------------------------------------------------------------
     def _translation_features(self, image, cx, cy, scale):
-        """FFT of the windowed features of the padded patch: (C, ch, cw // 2 + 1) complex."""
+        """FFT of the windowed features of the padded patch: (C, ch, cw // 2 + 1) complex.
+
+        With ``color_weight`` > 0 (and a BGR image) the patch is converted to CIE Lab: HOG and
+        the grey channel come from L / 100 (in [0, 1]), and a*, b* / 100 (about [-0.8, 0.8]),
+        scaled by the weight, are two more channels.
+        """
         p = self.params
         size = self._chip * self._chip_scale * scale
         color = p.color_weight > 0 and image.ndim == 3

@@ -60,9 +60,15 @@ class DSSTParams:
     learning_rate: float = 0.025  # eta, Danelljan 2014; dlib nu_space = 0.025
     cell_size: int = 4  # HOG cell in chip pixels (fDSST, Danelljan 2017); dlib: FHOG cell 1
     n_orientations: int = 9  # unsigned gradient-orientation bins (Dalal-Triggs HOG); dlib FHOG: 31 ch
-    max_chip_side: int = 64  # padded patch resampled to <= this many px per side; dlib: 64x64 chip
-    max_chip_area: int = 0  # EXPERIMENT
-    color_weight: float = 0.0  # EXPERIMENT
+    # Padded patch resampled (aspect kept, never enlarged) to <= this many chip px, i.e. 128 cells
+    # of 4x4 (ours; dlib: a 64x64 chip, stretched). An area, not a longest side: a side limit of
+    # 64 left tud-stadtmitte's tall narrow people (~50x155 px) 2 cells wide and it lost the
+    # occluded ones (AUC 0.161 vs dlib 0.286; 0.336-0.366 with 1536-2560 here).
+    max_chip_area: int = 2048
+    # Lab a*, b* cell means / 100 x this, added to the translation features, L replacing grey
+    # (ours; Danelljan 2014 and dlib: grey only). Colour separates crossing pedestrians: overall
+    # AUC 0.373 without, 0.387-0.412 with weights 1.5-2.5 (benchmarks/README.md). 0 = grey only.
+    color_weight: float = 2.0
     # Scale filter.
     n_scales: int = 33  # S, Danelljan 2014; dlib: 32
     scale_step: float = 1.02  # a, Danelljan 2014; dlib scale_pyramid_alpha = 1.02
@@ -202,6 +208,63 @@ class RoleParams:
     #: Vote weight exp(-(age in frames) / tau) inside a window, so recent evidence counts
     #: exponentially more; 0 gives the plain count ("the most targeted role", 6.6).
     exponential_tau: float = 25.0
+    # --- ``--roles ours`` (groupleader/roles/ours.py; issue 6). Distances and speeds are in
+    # units of the person's box height (Hall's proxemics scaled by body height); "tuned" = chosen
+    # on synthetic seeds 0-2 and the real sequences (benchmarks/README.md "Role logics compared").
+    #: Hindsight: frame t is released once frame t + latency is seen, with roles decided on all
+    #: evidence so far (paper 6.5: roles need "a while longer" of observation). 2 s at 25 fps.
+    ours_latency: int = 50
+    #: Samples kept per person and horizon (frames) of the decayed scores: bounds memory.
+    ours_history: int = 150
+    #: A person unseen this many frames is forgotten (>= latency so pending frames keep roles).
+    ours_forget: int = 150
+    #: Velocity = least-squares slope of the box centre over this many frames; HOG boxes jitter
+    #: ~5 px, which a 12-frame fit brings under 0.6 px/frame (walking here: 1.6-2.6 px/frame).
+    ours_velocity_frames: int = 12
+    #: Moving = faster than this many heights/frame (0.8 px/frame for a 200 px person; a tour's
+    #: 0.7 m/s is ~0.016 h/frame at 25 fps).
+    ours_min_speed: float = 0.004
+    #: Onset: the box centre has moved this many heights from where it was first seen (tuned).
+    ours_onset_move: float = 0.15
+    #: Two onsets within this many frames are simultaneous (the paper's Video 3: no initiator).
+    ours_onset_tie: int = 3
+    #: Frames after onset over which the early speed is measured (the cameraman's sprint, 6.4).
+    ours_speed_window: int = 15
+    #: Near: bottom-centre distance at most this many mean heights, about 1.5 m for 1.7 m people
+    #: (Hall's personal distance ends at 1.2 m; annotations/PROTOCOL.md R1 uses 1.5 m).
+    ours_near: float = 0.9
+    #: ... and box heights within this ratio (people at other depths are not together).
+    ours_height_ratio: float = 1.4
+    #: Co-moving: velocity difference at most max(abs, rel x mean speed), heights/frame.
+    ours_velocity_abs: float = 0.004
+    ours_velocity_rel: float = 0.35
+    #: Pair affinity = share of the last this-many common frames the two were near and co-moving.
+    ours_cohesion_window: int = 75
+    #: Affinity needed for a group link, and common frames needed before it counts.
+    ours_affinity: float = 0.5
+    ours_min_common: int = 8
+    #: Cameraman rule (6.4), leading: onset before the group's others and an early speed this
+    #: many times different from theirs ("starts moving earlier than the leader and even faster").
+    ours_cam_speed_ratio: float = 1.25
+    #: Cameraman rule, trailing: onset this many frames after the leader's and last in line
+    #: (members here follow 4-9 frames after the guide; 12 frames = 0.5 s at 25 fps).
+    ours_cam_trail_lag: int = 12
+    #: Front-most in the walking direction by at least this many heights (PROTOCOL.md R3: a
+    #: quarter of a box height) on at least this share of the group's moving frames = leader.
+    ours_front_margin: float = 0.25
+    ours_front_share: float = 0.6
+    #: Gesticulation (paper 3.1): box motion share above this floor counts, while standing still.
+    #: Three-frame differencing already thresholds noise away; a waving forearm changes only
+    #: 0.2-3% of a person's box (synthetic scenes), so the floor is 0.
+    ours_gesture_floor: float = 0.0
+    #: The top gesturer leads a still group with at least this much summed share (decayed), and
+    #: this many times the second's.
+    ours_gesture_min: float = 0.02
+    ours_gesture_margin: float = 2.0
+    #: Hysteresis: another candidate must win this many consecutive frames to take the lead.
+    ours_leader_hold: int = 25
+    #: Groups given roles, largest first (1: the paper's one guided group per video, 4.2).
+    ours_max_groups: int = 1
 
 
 @dataclass(frozen=True)
@@ -224,9 +287,9 @@ class PipelineParams:
     detect_regions: str = "frame"
     #: Threads running HOG on frames in flight (OpenCV releases the GIL). Results are consumed in
     #: frame order, so they do not depend on this; 0 = HOG in the calling thread.
-    hog_threads: int = 0
+    hog_threads: int = 2
     #: Frames decoded ahead by a decode thread into a bounded queue; 0 = decode in the calling thread.
-    decode_ahead: int = 0
+    decode_ahead: int = 4
     # Lucas-Kanade propagation (``propagate = "lk"``): OpenCV lk_track.py sample values.
     lk_window: int = 15  # calcOpticalFlowPyrLK winSize (px); OpenCV sample: 15
     lk_levels: int = 2  # pyramid levels; OpenCV sample: 2

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from groupleader.evaluation.matching import associate, iou_matrix
 from groupleader.params import HOGParams
 from groupleader.people import PeopleDetector, non_max_suppression
 
@@ -20,34 +21,14 @@ def shared_dir() -> Path:
     return path
 
 
-def iou(a, b) -> np.ndarray:
-    """(N, M) IoU of xywh boxes."""
-    a, b = np.asarray(a, float).reshape(-1, 4), np.asarray(b, float).reshape(-1, 4)
-    iw = np.clip(np.minimum(a[:, None, 0] + a[:, None, 2], b[None, :, 0] + b[None, :, 2])
-                 - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
-    ih = np.clip(np.minimum(a[:, None, 1] + a[:, None, 3], b[None, :, 1] + b[None, :, 3])
-                 - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
-    inter = iw * ih
-    return inter / ((a[:, 2] * a[:, 3])[:, None] + (b[:, 2] * b[:, 3])[None] - inter)
-
-
 def gt_boxes(shared: Path, sequence: str, frame: int) -> np.ndarray:
     rows = np.loadtxt(shared / "datasets" / sequence / "gt" / "gt.txt", delimiter=",", ndmin=2)
     return rows[rows[:, 0] == frame, 2:6]
 
 
-def matched(det: np.ndarray, gt: np.ndarray, threshold: float = 0.5) -> int:
-    """Ground-truth boxes matched one-to-one (greedy on IoU is exact here: few, separated people)."""
-    if len(det) == 0 or len(gt) == 0:
-        return 0
-    m = iou(det, gt)
-    count = 0
-    while m.size and m.max() >= threshold:
-        i, j = np.unravel_index(np.argmax(m), m.shape)
-        m[i, :] = 0
-        m[:, j] = 0
-        count += 1
-    return count
+def matched(det: np.ndarray, gt: np.ndarray) -> int:
+    """Ground-truth boxes matched one-to-one at IoU >= 0.5 (as ``evaluate`` matches them)."""
+    return len(associate(det, gt, iou_threshold=0.5)[0])
 
 
 # --- non_max_suppression on hand-made boxes -----------------------------------------------
@@ -159,18 +140,18 @@ def test_upscale_maps_boxes_back(small_person):
     image, expected = small_person
     found = PeopleDetector(params=HOGParams(upscale=2.0)).detect(image)
     assert len(found) >= 1
-    assert iou(found.xywh, expected).max() >= 0.5
-    # The same person at full size on a canvas twice as big lands at twice the coordinates.
+    assert iou_matrix(found.xywh, expected).max() >= 0.5
+    # Upscale 2 runs HOG on exactly this 2x image, so its boxes are these halved, to the pixel.
     big = cv2.resize(image, (640, 480), interpolation=cv2.INTER_LINEAR)
     at_one = PeopleDetector(params=HOGParams(upscale=1.0)).detect(big)
-    best = found.xywh[np.argmax(iou(found.xywh, expected)[:, 0])]
-    assert iou(at_one.xywh, best * 2).max() >= 0.9
+    np.testing.assert_allclose(found.xywh * 2, at_one.xywh)
+    np.testing.assert_array_equal(found.scores, at_one.scores)
 
 
 def test_max_width_caps_the_upscale(small_person):
     image, expected = small_person  # 320 px wide: max_width 320 undoes upscale 2 -> too small
     capped = PeopleDetector(params=HOGParams(upscale=2.0, max_width=320)).detect(image)
-    assert len(capped) == 0 or iou(capped.xywh, expected).max() < 0.5
+    assert len(capped) == 0 or iou_matrix(capped.xywh, expected).max() < 0.5
 
 
 def test_detect_regions_matches_full_frame_inside_the_region(shared_dir):
@@ -181,7 +162,7 @@ def test_detect_regions_matches_full_frame_inside_the_region(shared_dir):
     person = full.xywh[0]
     region = detector.detect_regions(image, [tuple(person)])
     assert len(region) >= 1
-    assert iou(region.xywh, person).max() >= 0.8
+    assert iou_matrix(region.xywh, person).max() >= 0.8
     # Two identical regions: the merge NMS does not count anyone twice.
     twice = detector.detect_regions(image, [tuple(person), tuple(person)])
     assert np.array_equal(twice.xywh, region.xywh)

@@ -1,0 +1,183 @@
+"""``--roles ours`` on hand-built box sequences with known answers (issue 6, paper 6.4 failures).
+
+People are 200 px boxes 70 px wide (foot = bottom centre); boxes jitter by up to 2 px (a fixed
+seed), as HOG boxes do. ``motion`` is the changed-pixel share the pipeline puts on each box.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from groupleader.params import RoleParams
+from groupleader.roles.ours import OurRoles
+from groupleader.types import LEADER, MEMBER, NON_MEMBER, Detections
+
+H, W = 200.0, 70.0
+
+
+def person(x0: float, foot_y: float = 440.0, moves=(), gestures=(), height: float = H):
+    """A scripted person: centre x on frame 1, moves = ((start, stop, vx), ...) inclusive frames
+    in which x changes by vx, gestures = ((start, stop), ...) frames with motion share 0.06."""
+    return {"x0": x0, "y": foot_y, "moves": moves, "gestures": gestures, "h": height}
+
+
+def frames_of(people: dict[int, dict], n: int, *, seed: int = 0, absent=()):
+    """Detections per frame 1..n; ``absent`` = {(frame, id)} not detected on that frame."""
+    rng = np.random.default_rng(seed)
+    x = {i: p["x0"] for i, p in people.items()}
+    out = []
+    for f in range(1, n + 1):
+        ids, boxes, shares = [], [], []
+        for i, p in people.items():
+            v = sum(vx for a, b, vx in p["moves"] if a <= f <= b)
+            x[i] += v
+            share = 0.06 if any(a <= f <= b for a, b in p["gestures"]) else (0.15 if v else 0.0)
+            if (f, i) in absent:
+                continue
+            h = p["h"]
+            w = W * h / H
+            jit = rng.uniform(-2, 2, 2)
+            ids.append(i)
+            boxes.append([x[i] - w / 2 + jit[0], p["y"] - h + jit[1], w, h])
+            shares.append(share)
+        out.append((f, Detections(np.array(boxes).reshape(-1, 4), np.ones(len(ids)), np.array(ids, int),
+                                  motion=np.array(shares))))
+    return out
+
+
+def run(people, n, *, params=RoleParams(mode="ours"), **kw):
+    """Released (frame, Detections) of the whole sequence, flush included."""
+    logic = OurRoles(params=params)
+    released = []
+    for f, dets in frames_of(people, n, **kw):
+        released += logic.update(f, dets, None)
+    released += logic.flush()
+    return released
+
+
+def roles_on(released, frame: int) -> dict[int, str]:
+    dets = dict(released)[frame]
+    return {int(t): str(r) for t, r in zip(dets.track_ids, dets.roles)}
+
+
+def test_all_move_picks_front_most_in_walking_direction():
+    # Video 3 (6.4): everyone starts on frame 10 at the same speed; ids run rear to front so the
+    # first-detected box (the paper's pick) is the rear-most.
+    people = {1: person(48, 436, moves=((10, 90, 1.8),)), 2: person(160, 458, moves=((10, 90, 1.8),)),
+              3: person(275, 422, moves=((10, 90, 1.8),)), 4: person(390, 442, moves=((10, 90, 1.8),))}
+    released = run(people, 100)
+    for f in (1, 50, 100):
+        roles = roles_on(released, f)
+        assert roles[4] == LEADER
+        assert roles[2] == roles[3] == MEMBER
+
+
+def test_walking_right_to_left_front_is_the_left_most():
+    people = {1: person(500, moves=((10, 90, -1.8),)), 2: person(385, moves=((10, 90, -1.8),)),
+              3: person(270, moves=((10, 90, -1.8),))}
+    roles = roles_on(run(people, 100), 60)
+    assert roles == {1: MEMBER, 2: MEMBER, 3: LEADER}
+
+
+def test_cameraman_starting_earlier_and_faster_is_not_the_leader():
+    # The cameraman scenario: he starts 6 frames before the guide at 1.5x speed, then matches the
+    # group's pace ~120 px ahead of the guide; he is in front the whole time.
+    people = {1: person(400, 450, moves=((10, 29, 2.4), (30, 95, 1.6))), 2: person(300, 442, moves=((16, 95, 1.6),)),
+              3: person(188, 424, moves=((20, 95, 1.6),)), 4: person(78, 458, moves=((22, 95, 1.6),))}
+    released = run(people, 110)
+    for f in (1, 60, 110):
+        assert roles_on(released, f) == {1: NON_MEMBER, 2: LEADER, 3: MEMBER, 4: MEMBER}
+
+
+def test_trailing_cameraman_with_a_long_onset_lag_is_a_non_member():
+    # Transitory: the guide starts, visitors follow 5 and 8 frames later, the cameraman 16 later.
+    people = {1: person(390, 442, moves=((10, 89, 1.8),)), 2: person(275, 422, moves=((15, 94, 1.8),)),
+              3: person(160, 458, moves=((18, 97, 1.8),)), 4: person(48, 436, moves=((26, 105, 1.8),))}
+    roles = roles_on(run(people, 120), 70)
+    assert roles == {1: LEADER, 2: MEMBER, 3: MEMBER, 4: NON_MEMBER}
+
+
+def test_guide_missed_at_motion_onset_is_still_the_initiator():
+    # Video 1 (6.4): the detector misses the guide on the frames where he starts to move.
+    people = {1: person(390, moves=((10, 89, 1.8),)), 2: person(275, moves=((16, 95, 1.8),)),
+              3: person(160, moves=((20, 99, 1.8),))}
+    absent = {(f, 1) for f in range(8, 20)}
+    roles = roles_on(run(people, 110, absent=absent), 30)
+    assert roles == {1: LEADER, 2: MEMBER, 3: MEMBER}
+
+
+def test_followers_members_passer_by_and_distant_person_non_members():
+    people = {
+        1: person(300, moves=((10, 120, 1.6),)),  # guide
+        2: person(190, moves=((14, 120, 1.6),)),  # followers
+        3: person(80, moves=((17, 120, 1.6),)),
+        4: person(700, 470, moves=((10, 120, -2.6),)),  # passer-by walking through, the other way
+        5: person(40, 250, height=110),  # distant person standing far back (smaller, higher)
+    }
+    roles = roles_on(run(people, 130), 100)
+    assert roles[1] == LEADER
+    assert roles[2] == roles[3] == MEMBER
+    assert roles[4] == roles[5] == NON_MEMBER
+
+
+def test_gesturing_person_in_stationary_group_becomes_leader():
+    # Stationary Soft case: nobody walks; id 3 gestures on frames 40-70 (share 0.06, no displacement).
+    people = {1: person(95, 432), 2: person(212, 456), 3: person(350, 440, gestures=((40, 70), (100, 120))),
+              4: person(478, 428)}
+    released = run(people, 150)
+    # hindsight: frame 1 is judged with 50 frames of evidence already, so the leader is known
+    assert roles_on(released, 1) == {1: MEMBER, 2: MEMBER, 3: LEADER, 4: MEMBER}
+    assert roles_on(released, 150) == {1: MEMBER, 2: MEMBER, 3: LEADER, 4: MEMBER}
+
+
+def test_pair_abreast_has_no_leader():
+    # PROTOCOL R4: two walking side by side (same depth row, 60 px apart across the heading).
+    people = {1: person(200, 440, moves=((5, 100, 1.8),)), 2: person(200, 470, moves=((5, 100, 1.8),))}
+    roles = roles_on(run(people, 100), 60)
+    assert roles == {1: MEMBER, 2: MEMBER}
+
+
+def test_deterministic():
+    people = {1: person(400, 450, moves=((10, 29, 2.4), (30, 95, 1.6))), 2: person(300, 442, moves=((16, 95, 1.6),)),
+              3: person(188, 424, moves=((20, 95, 1.6),))}
+    a, b = run(people, 100, seed=3), run(people, 100, seed=3)
+    assert [f for f, _ in a] == [f for f, _ in b]
+    for (_, da), (_, db) in zip(a, b):
+        assert da.roles.tolist() == db.roles.tolist() and da.tags.tolist() == db.tags.tolist()
+
+
+@pytest.mark.parametrize("latency", [0, 1, 7, 50])
+def test_bounded_latency_in_order_none_lost(latency):
+    params = dataclasses.replace(RoleParams(mode="ours"), ours_latency=latency)
+    logic = OurRoles(params=params)
+    people = {1: person(300, moves=((10, 60, 1.6),)), 2: person(190, moves=((14, 60, 1.6),))}
+    frames = frames_of(people, 80)
+    # empty frames in the middle are legal input too
+    frames[30] = (31, Detections.empty())
+    got = []
+    for f, dets in frames:
+        out = logic.update(f, dets, None)
+        got += [g for g, _ in out]
+        assert f - (got[-1] if got else 0) <= latency  # frame f - latency is out once f is seen
+    before = len(got)
+    got += [g for g, _ in logic.flush()]
+    assert len(got) - before == min(latency, 80)
+    assert got == list(range(1, 81))
+    assert logic.flush() == []
+
+
+def test_released_detections_keep_boxes_and_ids():
+    people = {1: person(300), 2: person(190)}
+    frames = frames_of(people, 20)
+    logic = OurRoles(params=dataclasses.replace(RoleParams(mode="ours"), ours_latency=5))
+    released = []
+    for f, dets in frames:
+        released += logic.update(f, dets, None)
+    released += logic.flush()
+    for (f, dets), (g, out) in zip(frames, released):
+        assert f == g
+        np.testing.assert_array_equal(dets.xywh, out.xywh)
+        np.testing.assert_array_equal(dets.track_ids, out.track_ids)
