@@ -118,3 +118,51 @@ def test_psr_known_value():
     resp[outside] = np.repeat([0.0, 1.0, 2.0], 13)
     resp[2, 3] = 1.0 + 10.0 * np.sqrt(2.0 / 3.0)
     assert psr(resp, (2, 3), exclude=1) == pytest.approx(10.0)
+
+
+def test_cell_features_extra_channels_are_cell_means():
+    # A flat patch (no gradients) with one extra channel: 0.3 left of x = 8, -0.2 right of it.
+    # Cell 0 (pixels 0-5 reach it) is all 0.3. Cell 1 (centre 5.5) weighs pixels 2..9 by
+    # 1/8, 3/8, 5/8, 7/8, 7/8, 5/8, 3/8, 1/8 (sum 4): (0.3 * 28/8 - 0.2 * 4/8) / 4 = 19/80.
+    flat = np.full((1, 16, 16), 0.5, np.float32)
+    extra = np.where(np.arange(16) < 8, 0.3, -0.2).astype(np.float32)[None, None, None, :].repeat(16, axis=2)
+    f = cell_features(flat, cell_size=4, n_orientations=9, extra=extra)
+    assert f.shape == (1, 11, 4, 4)
+    assert np.abs(f[0, :10]).max() == pytest.approx(0, abs=1e-6)  # no gradient, grey 0.5 - 0.5
+    np.testing.assert_allclose(f[0, 10, 2], [0.3, 19 / 80, -19 / 80 + 0.1 / 1, -0.2], atol=1e-6)
+
+
+def test_chip_area_bounded_not_side():
+    # A 20 x 100 box padded to 40 x 200 (8000 px) is shrunk by sqrt(2048 / 8000) = 0.506 to
+    # 20.2 x 101.2 px: 5 x 25 cells of 4 px. A side limit of 64 would leave it 3 cells wide.
+    tracker = DSSTTracker()
+    tracker.init(np.full((240, 320, 3), 100, np.uint8), (100, 50, 20, 100))
+    assert tracker._window.shape == (25, 5)
+
+
+def _isoluminant_texture(seed=5, size=(40, 24), luma=128.0) -> np.ndarray:
+    """(h, w, 3) texture whose BGR-to-grey luma is ``luma`` everywhere: only its colour varies."""
+    rng = np.random.default_rng(seed)
+    rb = cv2.GaussianBlur(rng.random((*size, 2)).astype(np.float32), (0, 0), 2.0)
+    rb = (rb - rb.mean()) / rb.std() * 30.0 + luma
+    r, b = rb[..., 0], rb[..., 1]
+    g = (luma - 0.299 * r - 0.114 * b) / 0.587  # ITU-R 601 luma, as cv2.COLOR_BGR2GRAY
+    return np.clip(np.round(np.dstack([b, g, r])), 0, 255).astype(np.uint8)
+
+
+def test_colour_channels_track_a_target_grey_cannot_see():
+    tex = _isoluminant_texture()
+    assert cv2.cvtColor(tex, cv2.COLOR_BGR2GRAY).std() == 0  # invisible in grey ...
+    frames = []
+    for k in range(6):  # ... on a background of the same luma, 3 px right and 2 px up per frame
+        img = np.full((240, 320, 3), 128, np.uint8)
+        img[100 - 2 * k : 140 - 2 * k, 138 + 3 * k : 162 + 3 * k] = tex
+        frames.append(img)
+    errors = {}
+    for weight in (0.0, DSSTParams().color_weight):
+        tracker = DSSTTracker(params=DSSTParams(color_weight=weight))
+        tracker.init(frames[0], (138, 100, 24, 40))
+        errors[weight] = [np.abs(_centre(tracker.update(f)[0]) - (150 + 3 * k, 120 - 2 * k)).max()
+                          for k, f in enumerate(frames[1:], start=1)]
+    assert max(errors[DSSTParams().color_weight]) < 1.0
+    assert max(errors[0.0]) > 3.0
