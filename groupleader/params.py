@@ -80,8 +80,8 @@ class DSSTParams:
     scale_resample: bool = False  # learn scale from samples cut at the new scale (Danelljan's code)
     refine_steps: int = 1  # extra correlations at the estimate (ours; 0: a single one, as Danelljan, dlib)
     # Losing and re-acquiring the leader (ours; the paper keeps dlib's tracker running).
-    # PSR below this = lost. Bolme et al. 2010 use 7 on raw pixels; on the shared sequences 1% of
-    # frames tracked with IoU > 0.5 fall below 5 with our features.
+    # PSR below this = lost. Bolme et al. 2010 use 7 on raw pixels; on the shared sequences 0.4% of
+    # frames tracked with IoU > 0.5 fall below 5 with our features (and 6% of those with IoU < 0.1).
     psr_threshold: float = 5.0
     reinit_iou: float = 0.3  # a given leader box overlapping the tracked one less than this ...
     reinit_frames: int = 5  # ... on this many consecutive frames re-initialises (0: never)
@@ -233,6 +233,9 @@ class RoleParams:
     #: Near: bottom-centre distance at most this many mean heights, about 1.5 m for 1.7 m people
     #: (Hall's personal distance ends at 1.2 m; annotations/PROTOCOL.md R1 uses 1.5 m).
     ours_near: float = 0.9
+    #: People standing still are together up to this many heights apart (Hall's social distance
+    #: reaches 2.1 m, 1.25 heights); so is a member closing in on the group (joining it).
+    ours_social: float = 1.25
     #: ... and box heights within this ratio (people at other depths are not together).
     ours_height_ratio: float = 1.4
     #: Co-moving: velocity difference at most max(abs, rel x mean speed), heights/frame.

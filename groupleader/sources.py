@@ -7,6 +7,7 @@ order, one at a time, so nothing holds the whole video.
 from __future__ import annotations
 
 import configparser
+import os
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -17,6 +18,10 @@ import numpy as np
 
 from groupleader.errors import InputError, ProcessingError
 from groupleader.types import Frame
+
+# FFmpeg prints its own decode complaints to stderr ("moov atom not found", "No JPEG data"); we
+# report each failure as one line of ours instead. Read lazily by OpenCV, so setting it here works.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm"}
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv", ".flv"}
@@ -168,7 +173,7 @@ def _open_video(path: Path, *, start: int, end: int | None, fps: float | None) -
     cap = cv2.VideoCapture(str(path))
     try:
         if not cap.isOpened():
-            raise InputError(path, "not a video OpenCV can read")
+            raise InputError(path, "not a video OpenCV can read (unknown format, or cut short before its index)")
         ok, _ = cap.read()
         if not ok:
             raise InputError(path, "not a video OpenCV can read (no frame decodes)")

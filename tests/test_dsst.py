@@ -123,13 +123,14 @@ def test_psr_known_value():
 def test_cell_features_extra_channels_are_cell_means():
     # A flat patch (no gradients) with one extra channel: 0.3 left of x = 8, -0.2 right of it.
     # Cell 0 (pixels 0-5 reach it) is all 0.3. Cell 1 (centre 5.5) weighs pixels 2..9 by
-    # 1/8, 3/8, 5/8, 7/8, 7/8, 5/8, 3/8, 1/8 (sum 4): (0.3 * 28/8 - 0.2 * 4/8) / 4 = 19/80.
+    # 1/8, 3/8, 5/8, 7/8, 7/8, 5/8, 3/8, 1/8 (sum 4): (0.3 * 28/8 - 0.2 * 4/8) / 4 = 19/80;
+    # cell 2 (centre 9.5, pixels 6..13) mirrors it: (0.3 * 4/8 - 0.2 * 28/8) / 4 = -11/80.
     flat = np.full((1, 16, 16), 0.5, np.float32)
     extra = np.where(np.arange(16) < 8, 0.3, -0.2).astype(np.float32)[None, None, None, :].repeat(16, axis=2)
     f = cell_features(flat, cell_size=4, n_orientations=9, extra=extra)
     assert f.shape == (1, 11, 4, 4)
     assert np.abs(f[0, :10]).max() == pytest.approx(0, abs=1e-6)  # no gradient, grey 0.5 - 0.5
-    np.testing.assert_allclose(f[0, 10, 2], [0.3, 19 / 80, -19 / 80 + 0.1 / 1, -0.2], atol=1e-6)
+    np.testing.assert_allclose(f[0, 10, 2], [0.3, 19 / 80, -11 / 80, -0.2], atol=1e-6)
 
 
 def test_chip_area_bounded_not_side():

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from groupleader.errors import InputError
 from groupleader.evaluation.counting import accuracy, confusion, paper_counts, role_scores
 from groupleader.evaluation.gt import GroundTruth, sample_frames
 from groupleader.evaluation.leader import leader_scores
@@ -115,6 +116,25 @@ def evaluate(pred: Predictions, gt: GroundTruth, *, params: EvalParams = EvalPar
     )
 
 
+def _check_frames_in_run(gt: GroundTruth, meta: dict, run_dir: Path) -> None:
+    """Labelled frames the run never analysed would all count as missed people: refuse them.
+
+    A run covers ``source.start`` .. ``start + frames_processed - 1`` (params.json); ground truth
+    past the end of the video, or outside ``--start/--end``, is an input error, not a score.
+    """
+    done = meta.get("frames_processed")
+    if not isinstance(done, int) or isinstance(done, bool) or not len(gt.frames):
+        return
+    start = int((meta.get("source") or {}).get("start") or 1)
+    last = start + done - 1
+    outside = gt.frames[(gt.frames < start) | (gt.frames > last)]
+    if len(outside):
+        partial = " (the run is partial)" if meta.get("partial") else ""
+        raise InputError(gt.path, f"labels frames {int(outside.min())}..{int(outside.max())} outside the run's "
+                                  f"frames {start}..{last} in {run_dir}{partial}; cut the ground truth or "
+                                  f"analyse those frames")
+
+
 def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = EvalParams(), name: str | None = None,
                  total_frames: int | None = None) -> VideoEvaluation:
     """:func:`evaluate` a run folder. Total frames: params.json's ``total_frames`` (what analyze
@@ -123,5 +143,6 @@ def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = E
     meta = read_params(run_dir) or {}
     if isinstance(meta.get("total_frames"), int) and not isinstance(meta["total_frames"], bool):
         total_frames = meta["total_frames"]
+    _check_frames_in_run(gt, meta, run_dir)
     return evaluate(read_detections(run_dir), gt, params=params, name=name or run_dir.name,
                     leader_track=read_leader(run_dir), total_frames=total_frames)

@@ -123,13 +123,20 @@ class OurRoles:
         if max(ha, hb) > self.p.ours_height_ratio * min(ha, hb):
             return 0
         h = 0.5 * (ha + hb)
-        if float(np.hypot(*(a.foot - b.foot))) > self.p.ours_near * h:
+        rel = b.foot - a.foot
+        dist = float(np.hypot(*rel)) / h
+        if dist > max(self.p.ours_near, self.p.ours_social):
             return 0
         if a.velocity is None or b.velocity is None:
-            return 1
+            return int(dist <= self.p.ours_near)
+        if not a.moving() and not b.moving():
+            return 1  # standing together: Hall's social distance
         va, vb = a.velocity / ha, b.velocity / hb
         tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
-        return int(np.hypot(*(va - vb)) <= tol)
+        if dist <= self.p.ours_near and np.hypot(*(va - vb)) <= tol:
+            return 1
+        # Already together and closing in (a visitor stepping up to the guide) keeps the link.
+        return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float(rel @ (vb - va)) < 0)
 
     def _prune(self, frame: int) -> None:
         gone = [t for t, ev in self.tracks.items() if ev.last_seen < frame - self.forget]
@@ -206,6 +213,13 @@ class OurRoles:
             if leader is not None:
                 roles[leader] = LEADER
                 leaders.append(leader)
+        if not leaders and self.p.ours_max_groups > 0:
+            # Hard case (4.2): "the leader is the only person not occluded and the one
+            # successfully identified"; a lone gesturer leads until the group shows up.
+            lone = self._gesturer([ev for t, ev in self.tracks.items() if roles[t] != MEMBER])
+            if lone is not None:
+                roles[lone] = LEADER
+                leaders.append(lone)
         self.leaders = leaders
         self.roles = roles
 
@@ -268,8 +282,14 @@ class OurRoles:
                              if ev.front_chances >= self.p.ours_min_common), reverse=True)
             if fronts and fronts[0][0] >= self.p.ours_front_share:
                 return fronts[0][1]
-        gest = sorted(((ev.gesture, ev.tid) for ev in evs), reverse=True)
-        top, second = gest[0][0], gest[1][0]
+        return self._gesturer(evs)
+
+    def _gesturer(self, evs: list[TrackEvidence]) -> int | None:
+        """The one who gesticulates the most (3.1) among those who never walked, or None."""
+        gest = sorted(((ev.gesture, ev.tid) for ev in evs if ev.onset is None), reverse=True)
+        if not gest:
+            return None
+        top, second = gest[0][0], (gest[1][0] if len(gest) > 1 else 0.0)
         if top >= self.p.ours_gesture_min and top >= self.p.ours_gesture_margin * second:
             return gest[0][1]
         return None

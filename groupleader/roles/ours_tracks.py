@@ -54,6 +54,7 @@ class TrackEvidence:
         self.front_wins = 0.0
         self.front_chances = 0.0
         self._decay_frame: int | None = None
+        self._had_velocity = False
 
     # -- derived ---------------------------------------------------------------------------
 
@@ -102,8 +103,11 @@ class TrackEvidence:
         moving = self.moving()
         if moving:
             self.moving_frames += 1.0
-        # Box jitter can read as slow drift: a person who has not walked off counts as standing.
-        if (not moving or self.onset is None) and not overlapped:
+        # A raised arm widens the box and drifts its centre: a person still within half the
+        # onset distance of where they were first seen counts as standing.
+        still = not moving or float(np.hypot(*(np.array(self.buf[-1][1:3]) - self.anchor))) < (
+            0.5 * self.p.ours_onset_move * self.height)
+        if still and not overlapped:
             self.gesture += max(0.0, share - self.p.ours_gesture_floor)
 
     def _rows(self, since: float) -> np.ndarray:
@@ -122,9 +126,9 @@ class TrackEvidence:
         if self.onset is not None or self.velocity is None:
             return
         h = self.height
-        span = frame - self.first_seen
-        if span <= self.p.ours_velocity_frames and self.moving():
-            # Walking from the first sighting: entered the view (or the detector) in motion.
+        first_estimate, self._had_velocity = not self._had_velocity, True
+        if first_estimate and self.moving():
+            # Walking at the first velocity estimate: entered the view (or the detector) in motion.
             self.onset, self.censored = float(self.first_seen), True
             return
         centre = np.array(self.buf[-1][1:3])
