@@ -1,4 +1,8 @@
-"""The run folder: ``detections.csv``, ``motion.csv``, ``leader.csv``, ``params.json``.
+"""The run folder: ``detections.csv``, ``motion.csv``, ``leader.csv``, ``frames.csv``, ``params.json``.
+
+``frames.csv`` (frame, time_ns) keeps each frame's time (an MCAP message's log time, or
+``(frame - 1) / fps`` for videos and image folders); the other tables join it on ``frame``, so
+they stay byte-identical whether the same frames came from a log or from a folder.
 
 Tables are streamed row by row into ``*.partial`` files and renamed into place when the run
 closes, so a table is whole or absent; a run that stops early keeps what it computed and says so
@@ -19,6 +23,7 @@ from groupleader.types import FrameResult
 
 DETECTION_COLUMNS = ["frame", "track_id", "x", "y", "w", "h", "score", "role", "tag"]
 MOTION_COLUMNS = ["frame", "x", "y", "w", "h"]
+FRAME_COLUMNS = ["frame", "time_ns"]
 LEADER_COLUMNS = ["frame", "x", "y", "w", "h", "psr", "lost", "heading_dx", "heading_dy", "magnitude"]
 
 
@@ -44,7 +49,7 @@ class RunWriter:
         self._files = {}
         self._writers = {}
         for name, columns in (("detections", DETECTION_COLUMNS), ("motion", MOTION_COLUMNS),
-                              ("leader", LEADER_COLUMNS)):
+                              ("leader", LEADER_COLUMNS), ("frames", FRAME_COLUMNS)):
             handle = open(self.out_dir / f"{name}.csv.partial", "w", newline="")
             self._files[name] = handle
             self._writers[name] = csv.writer(handle, lineterminator="\n")
@@ -54,6 +59,7 @@ class RunWriter:
 
     def write(self, result: FrameResult) -> None:
         i = result.frame.index
+        self._writers["frames"].writerow([i, result.frame.time_ns])
         dets = result.detections
         rows = self._writers["detections"]
         for box, score, tid, role, tag in zip(dets.xywh, dets.scores, dets.track_ids, dets.roles, dets.tags):

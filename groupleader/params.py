@@ -226,6 +226,9 @@ class RoleParams:
     ours_min_speed: float = 0.004
     #: Onset: the box centre has moved this many heights from where it was first seen (tuned).
     ours_onset_move: float = 0.15
+    #: ... and the onset is the last sighting within this many heights of that place (HOG boxes
+    #: jitter by ~0.03 heights).
+    ours_onset_rest: float = 0.06
     #: Two onsets within this many frames are simultaneous (the paper's Video 3: no initiator).
     ours_onset_tie: int = 3
     #: Frames after onset over which the early speed is measured (the cameraman's sprint, 6.4).

@@ -109,5 +109,5 @@ def test_same_input_same_bytes(tmp_path):
     for name in ("a", "b"):
         assert CliRunner().invoke(cli, ["analyze", str(folder), "--out", str(tmp_path / name), "-q",
                                         "--no-video"]).exit_code == 0
-    for table in ("detections.csv", "motion.csv", "leader.csv", "params.json"):
+    for table in ("detections.csv", "motion.csv", "leader.csv", "frames.csv", "params.json"):
         assert (tmp_path / "a" / table).read_bytes() == (tmp_path / "b" / table).read_bytes()

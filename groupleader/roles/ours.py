@@ -143,7 +143,6 @@ class OurRoles:
         for t in gone:
             del self.tracks[t]
             self.roles.pop(t, None)
-            self.cameramen.discard(t)
             self._challenge.pop(t, None)
         if gone:
             self.leaders = [t for t in self.leaders if t in self.tracks]
@@ -199,11 +198,12 @@ class OurRoles:
     def _decide(self, frame: int) -> None:
         roles = {t: (NON_MEMBER if len(ev.buf) >= self.p.ours_min_common else UNASSIGNED)
                  for t, ev in self.tracks.items()}
-        leaders = []
+        leaders: list[int] = []
+        cameramen: set[int] = set()
         for group in self.groups()[:max(0, self.p.ours_max_groups)]:
             cams = self._cameramen(group)
             core = [t for t in group if t not in cams]
-            self.cameramen |= cams
+            cameramen |= cams
             if len(core) < 2:
                 continue
             self._score_front(core, frame)
@@ -220,8 +220,7 @@ class OurRoles:
             if lone is not None:
                 roles[lone] = LEADER
                 leaders.append(lone)
-        self.leaders = leaders
-        self.roles = roles
+        self.leaders, self.roles, self.cameramen = leaders, roles, cameramen
 
     def _direction(self, core: list[int], frame: int) -> np.ndarray | None:
         """Unit walking direction of the group's people moving on ``frame``, or None."""
@@ -248,9 +247,9 @@ class OurRoles:
 
     def _cameramen(self, group: list[int]) -> set[int]:
         """Movers who are not following (6.4): a leading sprinter or a late trailer."""
-        cams = {t for t in group if t in self.cameramen}
+        cams: set[int] = set()
         known = sorted((self.tracks[t].onset, t) for t in group
-                       if self.tracks[t].onset is not None and not self.tracks[t].censored and t not in cams)
+                       if self.tracks[t].onset is not None and not self.tracks[t].censored)
         if len(known) < 3:
             return cams
         first, second = known[0], known[1]
@@ -258,11 +257,13 @@ class OurRoles:
         lead = self.tracks[first[1]].early_speed
         if second[0] - first[0] >= self.p.ours_onset_tie and lead is not None and speeds:
             ratio = lead / max(float(np.median(speeds)), 1e-9)
-            if ratio >= self.p.ours_cam_speed_ratio or ratio <= 1.0 / self.p.ours_cam_speed_ratio:
+            if ratio >= self.p.ours_cam_speed_ratio:  # "earlier than the leader and even faster"
                 cams.add(first[1])
                 known = known[1:]
         last = known[-1]
-        if len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_cam_trail_lag:
+        # Judged only once everyone in the group has set off (the trailer is the last of all).
+        waiting = any(self.tracks[t].onset is None for t in group)
+        if not waiting and len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_cam_trail_lag:
             d = self._direction([t for _, t in known], self._last_frame)
             if d is not None:
                 proj = {t: float(self.tracks[t].foot @ d) for _, t in known}

@@ -28,9 +28,9 @@ class TrackEvidence:
     Buffer rows: ``frame, cx, cy, foot_x, foot_y, h, share`` (box centre, bottom-centre, height,
     changed-pixel share of the box). ``velocity``: (2,) px/frame, least-squares over the samples
     of the last ``ours_velocity_frames`` frames (None until there are 3 spanning half of them).
-    ``onset``: the frame the person started walking (extrapolated back from the first frame the
-    box had moved ``ours_onset_move`` heights from where it was first seen, so a few frames the
-    detector missed at the start do not delay it — the paper's Video 1 failure, 6.4).
+    ``onset``: the frame the person started walking: once the box has moved ``ours_onset_move``
+    heights from where it stood, the last sighting still within ``ours_onset_rest`` heights of
+    it (the paper's Video 1 failure, 6.4: frames missed at the start do not delay the onset).
     ``censored``: the person was already walking when first seen (no onset can be measured).
     ``early_speed``: speed in heights/frame over the ``ours_speed_window`` frames after onset.
     ``gesture``: summed motion share above ``ours_gesture_floor`` on frames the person stood still
@@ -131,11 +131,16 @@ class TrackEvidence:
             # Walking at the first velocity estimate: entered the view (or the detector) in motion.
             self.onset, self.censored = float(self.first_seen), True
             return
-        centre = np.array(self.buf[-1][1:3])
-        disp = float(np.hypot(*(centre - self.anchor)))
-        if disp > self.p.ours_onset_move * h and self.moving():
-            speed_px = float(np.hypot(*self.velocity))
-            self.onset = float(np.clip(frame - disp / speed_px, self.first_seen, frame))
+        if len(self.buf) == 3 and self.buf[0][0] == self.first_seen:
+            # Where the person stood: the median of the first three sightings (HOG jitter).
+            self.anchor = np.median(np.array([r[1:3] for r in self.buf]), axis=0)
+        rows = np.array([r[:3] for r in self.buf], float)
+        disp = np.hypot(*(rows[:, 1:3] - self.anchor).T)
+        if disp[-1] > self.p.ours_onset_move * h and self.moving():
+            # Onset = the last sighting still at rest (within ours_onset_rest heights), so frames
+            # the detector missed while the person set off do not delay it.
+            rest = np.flatnonzero(disp <= self.p.ours_onset_rest * h)
+            self.onset = float(rows[rest[-1], 0]) if len(rest) else float(self.first_seen)
 
     def _early_speed(self, frame: int) -> None:
         if self.onset is None or self.early_speed is not None:
