@@ -141,9 +141,9 @@ def main() -> None:
     print()
     print("| analyze, rendering off | " + " | ".join(f"{c} frames/s | × decode" for c in cols) + " |")
     print("|---|" + "---|---|" * len(cols))
-    for label, k in (("decode only", 0), ("every-frame HOG", 1), ("defaults", 2)):
+    for label, k in (("decode only", 0), ("every-frame HOG", 1), ("with --set", 2)):
         print(f"| {label} | " + " | ".join(f"{e2e[c][k]:.1f} | {e2e[c][k] / e2e[c][0]:.3f}" for c in cols) + " |")
-    print("| defaults / every-frame | " + " | ".join(f"{e2e[c][2] / e2e[c][1]:.2f} | " for c in cols) + " |")
+    print("| --set / every-frame | " + " | ".join(f"{e2e[c][2] / e2e[c][1]:.2f} | " for c in cols) + " |")
 
 
 if __name__ == "__main__":

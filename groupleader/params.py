@@ -243,11 +243,11 @@ class RoleParams:
     ours_height_ratio: float = 1.4
     #: Co-moving: velocity difference at most max(abs, rel x mean speed), heights/frame.
     ours_velocity_abs: float = 0.004
-    ours_velocity_rel: float = 0.35
+    ours_velocity_rel: float = 0.6  # tuned: 0.35 splits the PETS file (7 fps, noisy velocities)
     #: Pair affinity = share of the last this-many common frames the two were near and co-moving.
     ours_cohesion_window: int = 75
     #: Affinity needed for a group link, and common frames needed before it counts.
-    ours_affinity: float = 0.5
+    ours_affinity: float = 0.4  # tuned (0.35-0.5 tried)
     ours_min_common: int = 8
     #: Cameraman rule (6.4), leading: onset before the group's others and an early speed this
     #: many times different from theirs ("starts moving earlier than the leader and even faster").

@@ -62,6 +62,8 @@ class OurRoles:
         self.leaders: list[int] = []
         self.cameramen: set[int] = set()
         self._challenge: dict[int, tuple[int, int]] = {}  # leader -> (challenger, consecutive wins)
+        self._basis: dict[int, str] = {}  # leader -> the rule that made them leader
+        self._basis_now = ""
         self._pending: deque[tuple[int, Detections]] = deque()
         self._last_frame: int | None = None
 
@@ -144,6 +146,7 @@ class OurRoles:
             del self.tracks[t]
             self.roles.pop(t, None)
             self._challenge.pop(t, None)
+            self._basis.pop(t, None)
         if gone:
             self.leaders = [t for t in self.leaders if t in self.tracks]
             dead = set(gone)
@@ -263,27 +266,31 @@ class OurRoles:
         last = known[-1]
         # Judged only once everyone in the group has set off (the trailer is the last of all).
         waiting = any(self.tracks[t].onset is None for t in group)
-        if not waiting and len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_cam_trail_lag:
-            d = self._direction([t for _, t in known], self._last_frame)
-            if d is not None:
-                proj = {t: float(self.tracks[t].foot @ d) for _, t in known}
-                if proj[last[1]] == min(proj.values()):
-                    cams.add(last[1])
+        d = self.tracks[last[1]].early_velocity
+        if not waiting and len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_cam_trail_lag and d is not None:
+            # Last in line along the trailer's own early walking direction.
+            proj = {t: float(self.tracks[t].foot @ d) for _, t in known}
+            if proj[last[1]] == min(proj.values()):
+                cams.add(last[1])
         return cams
 
     def _candidate(self, core: list[int]) -> int | None:
+        cand, self._basis_now = self._candidate_basis(core)
+        return cand
+
+    def _candidate_basis(self, core: list[int]) -> tuple[int | None, str]:
         """The leader the evidence points to now (initiator, front-most, top gesturer) or None."""
         evs = [self.tracks[t] for t in core]
         walked = [ev for ev in evs if ev.onset is not None]
         if 2 * len(walked) >= len(evs):
             known = sorted((ev.onset, ev.tid) for ev in walked if not ev.censored)
             if len(known) >= 2 and known[1][0] - known[0][0] >= self.p.ours_onset_tie:
-                return known[0][1]
+                return known[0][1], "initiator"
             fronts = sorted(((ev.front_wins / ev.front_chances, ev.tid) for ev in evs
                              if ev.front_chances >= self.p.ours_min_common), reverse=True)
             if fronts and fronts[0][0] >= self.p.ours_front_share:
-                return fronts[0][1]
-        return self._gesturer(evs)
+                return fronts[0][1], "front"
+        return self._gesturer(evs), "gesture"
 
     def _gesturer(self, evs: list[TrackEvidence]) -> int | None:
         """The one who gesticulates the most (3.1) among those who never walked, or None."""
@@ -299,7 +306,11 @@ class OurRoles:
         """Hysteresis: the incumbent keeps the lead until a challenger wins ``ours_leader_hold``
         consecutive frames."""
         incumbent = next((t for t in self.leaders if t in core), None)
+        if incumbent is not None and self._basis.get(incumbent) == "gesture" and self.tracks[incumbent].onset is not None:
+            incumbent = None  # the "gesture" was the first steps of a walk: no claim left
         if incumbent is None:
+            if candidate is not None:
+                self._basis[candidate] = self._basis_now
             return candidate
         if candidate is None or candidate == incumbent:
             self._challenge.pop(incumbent, None)
@@ -308,6 +319,7 @@ class OurRoles:
         wins = wins + 1 if who == candidate else 1
         if wins >= self.p.ours_leader_hold:
             self._challenge.pop(incumbent, None)
+            self._basis[candidate] = self._basis_now
             return candidate
         self._challenge[incumbent] = (candidate, wins)
         return incumbent

@@ -25,7 +25,7 @@ def slope(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 class TrackEvidence:
     """What one tracked person has shown so far; :meth:`add` once per frame the person is seen.
 
-    Buffer rows: ``frame, cx, cy, foot_x, foot_y, h, share`` (box centre, bottom-centre, height,
+    Buffer rows: ``frame, cx, cy, foot_x, foot_y, h, share, gesture share counted`` (box centre, bottom-centre, height,
     changed-pixel share of the box). ``velocity``: (2,) px/frame, least-squares over the samples
     of the last ``ours_velocity_frames`` frames (None until there are 3 spanning half of them).
     ``onset``: the frame the person started walking: once the box has moved ``ours_onset_move``
@@ -55,6 +55,7 @@ class TrackEvidence:
         self.front_chances = 0.0
         self._decay_frame: int | None = None
         self._had_velocity = False
+        self.early_velocity: np.ndarray | None = None  # (2,) px/frame over the early window
 
     # -- derived ---------------------------------------------------------------------------
 
@@ -92,7 +93,7 @@ class TrackEvidence:
         """Record the box (4,) xywh and its motion share seen on ``frame``."""
         x, y, w, h = (float(v) for v in box)
         self.decay(frame)
-        self.buf.append((frame, x + w / 2, y + h / 2, x + w / 2, y + h, h, float(share)))
+        self.buf.append([frame, x + w / 2, y + h / 2, x + w / 2, y + h, h, float(share), 0.0])
         if self.first_seen is None:
             self.first_seen = frame
             self.anchor = np.array([x + w / 2, y + h / 2])
@@ -103,16 +104,14 @@ class TrackEvidence:
         moving = self.moving()
         if moving:
             self.moving_frames += 1.0
-        # A raised arm widens the box and drifts its centre: a person still within half the
-        # onset distance of where they were first seen counts as standing.
-        still = not moving or float(np.hypot(*(np.array(self.buf[-1][1:3]) - self.anchor))) < (
-            0.5 * self.p.ours_onset_move * self.height)
-        if still and not overlapped:
-            self.gesture += max(0.0, share - self.p.ours_gesture_floor)
+        elif self.velocity is not None and not overlapped:
+            g = max(0.0, share - self.p.ours_gesture_floor)
+            self.gesture += g
+            self.buf[-1][7] = g
 
     def _rows(self, since: float) -> np.ndarray:
         rows = [r for r in self.buf if r[0] >= since]
-        return np.array(rows, float).reshape(-1, 7)
+        return np.array(rows, float).reshape(-1, 8)
 
     def _velocity(self, frame: int) -> None:
         k = max(2, self.p.ours_velocity_frames)
@@ -134,13 +133,23 @@ class TrackEvidence:
         if len(self.buf) == 3 and self.buf[0][0] == self.first_seen:
             # Where the person stood: the median of the first three sightings (HOG jitter).
             self.anchor = np.median(np.array([r[1:3] for r in self.buf]), axis=0)
-        rows = np.array([r[:3] for r in self.buf], float)
+        rows = np.array([r[:3] for r in self.buf], float).reshape(-1, 3)
         disp = np.hypot(*(rows[:, 1:3] - self.anchor).T)
         if disp[-1] > self.p.ours_onset_move * h and self.moving():
             # Onset = the last sighting still at rest (within ours_onset_rest heights), so frames
             # the detector missed while the person set off do not delay it.
+            # Then back from the first sighting beyond it along the current speed.
             rest = np.flatnonzero(disp <= self.p.ours_onset_rest * h)
-            self.onset = float(rows[rest[-1], 0]) if len(rest) else float(self.first_seen)
+            if len(rest) == 0:
+                self.onset = float(self.first_seen)
+            else:
+                k = min(rest[-1] + 1, len(rows) - 1)
+                back = rows[k, 0] - disp[k] / max(float(np.hypot(*self.velocity)), 1e-9)
+                self.onset = float(np.clip(back, self.first_seen, rows[k, 0]))
+            # The box motion of the first steps was walking, not gesticulation.
+            self.gesture -= sum(r[7] for r in self.buf if r[0] >= self.onset)
+            self.gesture = max(0.0, self.gesture)
+            self.early_velocity = None
 
     def _early_speed(self, frame: int) -> None:
         if self.onset is None or self.early_speed is not None:
@@ -153,3 +162,4 @@ class TrackEvidence:
         if len(rows) >= 3:
             v = slope(rows[:, 0], rows[:, 1:3])
             self.early_speed = float(np.hypot(*v)) / self.height
+            self.early_velocity = v
