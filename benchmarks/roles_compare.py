@@ -262,10 +262,12 @@ def main(argv=None) -> int:
         body = (f"{SECTION}\n\nPaper Table 1 logic (`--roles paper`), exponential-motion voting (6.6, "
                 "`--roles exponential`) and our logic (`--roles ours`, `groupleader/roles/ours.py`) on the same "
                 "cached HOG detections, scored as Table 2 (sampling every 10th frame on the synthetic scenes, the "
-                "manifest's rate on the real ones). Defaults of `ours_*` were tuned on synthetic seeds 0-2 and on "
-                "the real sequences; seeds 10-12 were not looked at while tuning.\n\n"
+                "manifest's rate on the real ones). Defaults of `ours_*` were tuned on synthetic seed 0 (HOG boxes), "
+                "seeds 0-2 (ground-truth boxes as detections) and the real sequences; seeds 10-12 were not looked "
+                "at while tuning. Ours holds 50 frames (`ours_latency`) and labels them in hindsight.\n\n"
                 f"Command: `{cmd.strip()}`  \nMachine: {platform.processor() or platform.machine()}, Python "
-                f"{platform.python_version()}; {time.time() - began:.0f} s with an empty cache.  \n"
+                f"{platform.python_version()}; {time.time() - began:.0f} s on a warm cache (HOG fills it at "
+                "~1-3 frames/s per process).  \n"
                 f"Defaults: `{ours}`\n\n" + "\n\n".join(blocks) + "\n")
         _replace_section(args.readme, body)
     return 0
