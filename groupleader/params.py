@@ -97,10 +97,14 @@ class HeadingParams:
     torso_y: float = 0.4  # torso centroid height as a fraction of the box from its top (ours)
     centroid_radius: int = 2  # "centroid" averages a (2r+1)^2 neighbourhood (ours; 0 = the pixel)
     axis_width: int = 1  # "axis": columns either side of the central vertical axis (0 = one)
-    # cv2.calcOpticalFlowFarneback arguments (values of the OpenCV tutorial).
+    # cv2.calcOpticalFlowFarneback arguments. The OpenCV tutorial's winsize 15 / levels 3 suit
+    # textured scenes; inside a person's box the torso is often one flat colour, where a 15 px
+    # window sees no gradient (aperture problem) and the centroid flow collapses: on the demo
+    # scene (guide walking 1.8 px/frame, GT box) centroid flow was 0.18 px/frame at 15/3, 1.70 at
+    # 31/4 and 1.81 at 51/5. We take 31/4: the window spans the torso's edges at coarse levels.
     pyr_scale: float = 0.5
-    levels: int = 3
-    winsize: int = 15
+    levels: int = 4
+    winsize: int = 31
     iterations: int = 3
     poly_n: int = 5
     poly_sigma: float = 1.2
