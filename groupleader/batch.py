@@ -29,6 +29,7 @@ from groupleader.evaluation.manifest import Manifest, VideoSpec, read_manifest
 from groupleader.evaluation.metrics import VideoEvaluation
 from groupleader.evaluation.runner import can_reuse, default_runs_dir, evaluate_video, run_params
 from groupleader.params import AnalyzeParams, EvalParams
+from groupleader.pipeline import Terminated, sigterm_as_exception
 
 
 @dataclass(frozen=True)
@@ -97,7 +98,8 @@ def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> lis
         return failed
     threads = max(1, (os.cpu_count() or 1) // workers)
     # spawn, not fork: the parent may hold threads (OpenCV's pool, a decode thread) that fork copies badly.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    try:
         began = time.perf_counter()
         futures = {pool.submit(analyze_job, job, opencv_threads=threads): job for job in jobs}
         for future in as_completed(futures):
@@ -109,6 +111,15 @@ def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> lis
                 log(f"{job.name}: failed: {exc}")
                 continue
             log(f"{job.name}: analysed ({time.perf_counter() - began:.1f} s since start)")
+    except (KeyboardInterrupt, Terminated):
+        # The workers must not outlive us and race a rerun: SIGTERM makes each close its run
+        # folder as partial (see pipeline.sigterm_as_exception), so the rerun redoes it.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            if process.is_alive():
+                process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
     return failed
 
 
@@ -163,7 +174,8 @@ def run_batch(manifest: str | Path | Manifest, *, out_dir: Path | None = None, w
     for name in skipped:
         log(f"{name}: finished earlier, skipped")
     if todo:
-        failed = _run_dask(todo, dask, log) if dask else _run_local(todo, workers, log)
+        with sigterm_as_exception():
+            failed = _run_dask(todo, dask, log) if dask else _run_local(todo, workers, log)
         if failed:
             raise ProcessingError(f"{len(failed)} of {len(todo)} videos failed: {', '.join(failed)} "
                                   "(their run folders are marked partial; run batch again to redo them)")

@@ -215,15 +215,17 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
             close()
 
 
-class _Terminated(GroupleaderError):
+class Terminated(GroupleaderError):
+    """SIGTERM, raised where the work is so outputs close as partial (exit 143)."""
+
     exit_code = 143
 
 
 @contextmanager
-def _sigterm_as_exception():
+def sigterm_as_exception():
     """SIGTERM ends the run like Ctrl-C: outputs are closed and marked partial, not lost."""
     def handler(signum, frame):
-        raise _Terminated("terminated (SIGTERM)")
+        raise Terminated("terminated (SIGTERM)")
 
     try:
         old = signal.signal(signal.SIGTERM, handler)
@@ -262,7 +264,7 @@ def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams
     bar = tqdm(total=src.frames_to_read, unit="frame", desc=src.name, disable=not progress, leave=False)
     error: BaseException | None = None
     try:
-        with _sigterm_as_exception():
+        with sigterm_as_exception():
             for result in run(iter(src), params):
                 writer.write(result)
                 if renderer is not None:

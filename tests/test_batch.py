@@ -124,3 +124,54 @@ def test_dask_local_cluster_equals_serial(manifest, serial, tmp_path):
     assert sorted(result.analysed) == ["clip1", "clip2", "clip3"]
     assert tables(tmp_path / "dask") == tables(out)
     assert [ev.accuracy for ev in result.evaluations] == [ev.accuracy for ev in serial[1].evaluations]
+
+
+def test_interrupted_batch_leaves_no_worker_and_a_rerun_finishes_identically(tmp_path, serial):
+    """SIGTERM (and Ctrl-C) on ``batch --workers 2``: no traceback, workers stopped with their
+    folders marked partial or finished, and a rerun gives a serial run's bytes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from groupleader.synth.render import iter_scenario_frames
+
+    frames = list(iter_scenario_frames("transitory", frames=40))
+    lines = ['name = "long"']
+    for v in range(2):
+        folder = tmp_path / f"clip{v + 1}" / "img"
+        folder.mkdir(parents=True)
+        gt = ["frame,id,x,y,w,h,role"]
+        for k, (_, image, rows) in enumerate(frames, start=1):
+            cv2.imwrite(str(folder / f"{k:06d}.png"), image)
+            gt += [f"{k},{r['id']},{r['x']},{r['y']},{r['w']},{r['h']},{r['role']}" for r in rows]
+        (folder.parent / "gt.csv").write_text("\n".join(gt) + "\n")
+        lines += ["[[video]]", f'name = "clip{v + 1}"', f'source = "clip{v + 1}/img"',
+                  f'gt = "clip{v + 1}/gt.csv"', 'state = "transitory"']
+    manifest = tmp_path / "long.toml"
+    manifest.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root))
+    proc = subprocess.Popen([sys.executable, "-m", "groupleader", "batch", str(manifest), "--workers", "2",
+                             "--out", str(out), "-q"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(out.glob("*/detections.csv.partial")):
+        time.sleep(0.05)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0 and "Traceback" not in err
+    time.sleep(0.5)
+    snapshot = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    time.sleep(1.0)
+    assert snapshot == {p: p.stat().st_mtime_ns for p in out.rglob("*")}, "a worker outlived the batch"
+    for folder in out.iterdir():
+        meta = folder / "params.json"
+        assert not meta.exists() or json.loads(meta.read_text())["partial"] in (True, False)
+    rerun = run_batch(manifest, out_dir=out, workers=2)
+    reference = run_batch(manifest, out_dir=tmp_path / "ref", workers=1)
+    assert tables(out) == tables(tmp_path / "ref")
+    assert len(rerun.evaluations) == len(reference.evaluations) == 2
