@@ -23,6 +23,14 @@ class _Group(click.Group):
         except KeyboardInterrupt:
             click.echo("interrupted: partial results are marked in params.json", err=True)
             ctx.exit(130)
+        except OSError as exc:
+            # A path the user named that cannot be read or written (permissions, a full disk, a
+            # file where a folder should be): their input, so exit 2 when it names a file.
+            if (ctx.obj or {}).get("debug"):
+                raise
+            where = f"{exc.filename}: " if exc.filename else ""
+            click.echo(f"error: {where}{exc.strerror or exc}", err=True)
+            ctx.exit(2 if exc.filename else 1)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})

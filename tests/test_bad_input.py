@@ -193,3 +193,11 @@ def test_interrupted_analyze_keeps_partial_results(tmp_path, sig):
     assert meta["partial"] is True
     assert 0 < meta["frames_processed"] < 400
     assert not list(out.glob("*.partial"))
+
+
+def test_unwritable_output_folder_is_one_line(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the run folder should go")
+    result, lines = invoke("synth", "transitory", "--out", blocker / "scene", "--frames", "2")
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+    assert len(lines) == 1 and "file" in lines[0]

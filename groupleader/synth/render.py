@@ -14,6 +14,7 @@ true scene velocity in px/frame (position(k) - position(k-1); 0 on frame 1), bla
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -246,7 +247,8 @@ def render_scenario(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     video = out_dir / "video.mp4"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), params.fps, (params.width, params.height))
+    partial_video = out_dir / "video.partial.mp4"  # the suffix tells OpenCV which container to write
+    writer = cv2.VideoWriter(str(partial_video), cv2.VideoWriter_fourcc(*"mp4v"), params.fps, (params.width, params.height))
     if not writer.isOpened():
         raise ProcessingError(f"{video}: OpenCV could not open an mp4v video writer")
     lines = [",".join(GT_COLUMNS)]
@@ -260,6 +262,14 @@ def render_scenario(
                 lines.append(f"{k}" + "," * (len(GT_COLUMNS) - 1))
     finally:
         writer.release()
-    (out_dir / "gt.csv").write_text("\n".join(lines) + "\n")
-    (out_dir / "scene.json").write_text(json.dumps(scene_description(scene), indent=2) + "\n")
+    # Each file is whole or absent: written under a temporary name, then renamed.
+    _write_atomic(out_dir / "gt.csv", "\n".join(lines) + "\n")
+    _write_atomic(out_dir / "scene.json", json.dumps(scene_description(scene), indent=2) + "\n")
+    os.replace(partial_video, video)
     return out_dir
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(text)
+    os.replace(tmp, path)
