@@ -102,15 +102,8 @@ def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> lis
     try:
         began = time.perf_counter()
         futures = {pool.submit(analyze_job, job, opencv_threads=threads): job for job in jobs}
-        for future in as_completed(futures):
-            job = futures[future]
-            try:
-                future.result()
-            except Exception as exc:
-                failed.append(job.name)
-                log(f"{job.name}: failed: {exc}")
-                continue
-            log(f"{job.name}: analysed ({time.perf_counter() - began:.1f} s since start)")
+        failed = _collect(futures, as_completed(futures), log,
+                          lambda: f"analysed ({time.perf_counter() - began:.1f} s since start)")
     except (KeyboardInterrupt, Terminated):
         # The workers must not outlive us and race a rerun: SIGTERM makes each close its run
         # folder as partial (see pipeline.sigterm_as_exception), so the rerun redoes it.
@@ -120,6 +113,22 @@ def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> lis
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
+    return failed
+
+
+def _collect(futures: dict, completed, log: Callable[[str], None], done: Callable[[], str]) -> list[str]:
+    """Wait for ``futures`` (future -> Job) in ``completed`` order; returns the failed jobs' names.
+    A failing video does not stop the others: it is logged and redone on the next run."""
+    failed = []
+    for future in completed:
+        job = futures[future]
+        try:
+            future.result()
+        except Exception as exc:
+            failed.append(job.name)
+            log(f"{job.name}: failed: {exc}")
+            continue
+        log(f"{job.name}: {done()}")
     return failed
 
 
@@ -133,20 +142,11 @@ def _run_dask(jobs: list[Job], address: str, log: Callable[[str], None]) -> list
         client = Client(address, timeout="10s")
     except (OSError, TimeoutError) as exc:
         raise InputError(address, f"cannot reach the Dask scheduler ({exc})") from None
-    failed = []
     try:
         # pure=False: a task is a side effect (a run folder), never to be deduplicated or cached.
         futures = {client.submit(analyze_job, job, key=f"groupleader-analyze-{k}-{job.name}", pure=False): job
                    for k, job in enumerate(jobs)}
-        for future in dask_completed(list(futures)):
-            job = futures[future]
-            try:
-                future.result()
-            except Exception as exc:
-                failed.append(job.name)
-                log(f"{job.name}: failed: {exc}")
-                continue
-            log(f"{job.name}: analysed on the cluster")
+        failed = _collect(futures, dask_completed(list(futures)), log, lambda: "analysed on the cluster")
     finally:
         client.close()
     return failed

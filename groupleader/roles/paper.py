@@ -104,6 +104,12 @@ class PaperRoles:
         ids = [t for t, r in self.roles.items() if r in (LEADER, MEMBER) and t in self._last_box]
         return np.array([self._last_box[t] for t in sorted(ids)]).reshape(-1, 4)
 
+    def _undecided(self, out: Detections):
+        """(index, track id, box) of the boxes without a permanent role yet, in detector order."""
+        for j, tid in enumerate(out.track_ids):
+            if int(tid) not in self.roles:
+                yield j, int(tid), out.xywh[j]
+
     def _true_member(self, box: np.ndarray, group: np.ndarray) -> bool:
         """True Member filter (4.2): "evaluates box overlapping with other role-assigned boxes
         or, failing that, how close they are to these boxes in terms of pixels distance"."""
@@ -126,11 +132,7 @@ class PaperRoles:
         while changed:
             changed = False
             group = self._group_boxes()
-            for j, tid in enumerate(out.track_ids):
-                tid = int(tid)
-                if tid in self.roles:
-                    continue
-                box = out.xywh[j]
+            for j, tid, box in self._undecided(out):
                 candidate = in_motion[j] or (len(group) and overlaps(box[None], group).any())
                 if candidate and self._true_member(box, group):
                     self.roles[tid] = MEMBER
@@ -169,10 +171,6 @@ class PaperRoles:
         # People first seen after the leader: potential members of the group join it (the Hard
         # case's late-detected visitor, Fig. 7), the rest are non-members.
         group = self._group_boxes()
-        for j, tid in enumerate(out.track_ids):
-            tid = int(tid)
-            if tid in self.roles:
-                continue
-            box = out.xywh[j]
+        for _, tid, box in self._undecided(out):
             close = len(group) and (box_gaps(box[None], group).min() <= self.params.proximity * box[3])
             self.roles[tid] = MEMBER if close else NON_MEMBER
