@@ -238,6 +238,14 @@ def sigterm_as_exception():
         signal.signal(signal.SIGTERM, old)
 
 
+def _counted(frames: Iterator[Frame], bar) -> Iterator[Frame]:
+    """Advance the progress bar as frames are decoded: results come out late (the role logic
+    holds its opening frames), and a bar counting them would stand still at the start."""
+    for frame in frames:
+        bar.update(1)
+        yield frame
+
+
 def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams = AnalyzeParams(),
             render_video: bool = False, progress: bool = True, mcap_out: Path | None = None,
             start: int = 1, end: int | None = None, topic: str | None = None) -> Path:
@@ -265,13 +273,12 @@ def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams
     error: BaseException | None = None
     try:
         with sigterm_as_exception():
-            for result in run(iter(src), params):
+            for result in run(_counted(iter(src), bar), params):
                 writer.write(result)
                 if renderer is not None:
                     renderer.write(result)
                 if mcap_writer is not None:
                     mcap_writer.write(result)
-                bar.update(1)
     except (Exception, KeyboardInterrupt) as exc:
         error = exc
         raise
