@@ -141,6 +141,16 @@ class HOGParams:
     # always. Dalal & Triggs (2005) train 64x128 windows with 16 px margin on every side (a 32x96
     # person = (0.5, 0.75)); tuned (0.55, 0.8).
     box_fraction: tuple[float, float] = (0.55, 0.8)
+    # A speed option (ours, issue 8): when True, HOG first runs at ``upscale`` on the opening
+    # ``auto_frames`` frames, and the resize for the whole video becomes the smallest that still
+    # fits a person ``auto_margin`` times the shortest window seen there into the 128 px window
+    # (never above ``upscale``, never below ``auto_min``). Close-up footage then runs at a
+    # fraction of the cost; footage of small people keeps ``upscale``. The factor used is
+    # written to params.json ("resolved").
+    auto_upscale: bool = False
+    auto_frames: int = 5
+    auto_margin: float = 0.8
+    auto_min: float = 0.5
 
 
 @dataclass(frozen=True)

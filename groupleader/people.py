@@ -65,6 +65,22 @@ class PeopleDetector:
         self._hog = cv2.HOGDescriptor()
         self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
         self._window = tuple(self._hog.winSize)  # (w, h) = (64, 128)
+        self.upscale = params.upscale  # the resize in use; :meth:`calibrate` may lower it
+
+    def calibrate(self, images: Sequence[np.ndarray]) -> float:
+        """Choose the resize from the people on ``images`` (``HOGParams.auto_upscale``).
+
+        The shortest detection window seen at ``upscale`` (in image pixels: the person's box
+        over ``box_fraction``) times ``auto_margin`` must still fill the 128 px window:
+        factor = 128 / (auto_margin * shortest), clipped to [auto_min, upscale]. With nobody
+        found the factor stays ``upscale``. Returns the factor now in use.
+        """
+        p = self.params
+        heights = [d.xywh[:, 3] / p.box_fraction[1] for d in map(self.detect, images) if len(d)]
+        if heights:
+            shortest = float(np.min(np.concatenate(heights)))
+            self.upscale = float(np.clip(self._window[1] / (p.auto_margin * shortest), p.auto_min, p.upscale))
+        return self.upscale
 
     def detect(self, image: np.ndarray) -> Detections:
         """People in one frame.
@@ -102,7 +118,7 @@ class PeopleDetector:
 
     def _factor(self, width: int) -> float:
         """Resize factor for a frame this wide: ``upscale``, capped so the result fits ``max_width``."""
-        f = self.params.upscale
+        f = self.upscale
         if self.params.max_width is not None and width * f > self.params.max_width:
             f = self.params.max_width / width
         return f

@@ -10,6 +10,7 @@ threads over frames in flight, and a decode thread (``groupleader.schedule``).
 
 from __future__ import annotations
 
+import itertools
 import signal
 import time
 from collections import deque
@@ -83,7 +84,7 @@ class _InFlight:
 
 
 def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
-        stage_times: dict[str, float] | None = None) -> Iterator[FrameResult]:
+        stage_times: dict[str, float] | None = None, resolved: dict | None = None) -> Iterator[FrameResult]:
     """Run every stage over ``frames``; yields one FrameResult per frame, in order.
 
     The motion box of frame t needs frame t+1 (4.1), and the role logic may hold frames back
@@ -176,7 +177,17 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
         while pending:
             yield from settle(pending.popleft())
 
-    source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else iter(frames)
+    frames = iter(frames)
+    if params.hog.auto_upscale:
+        # Calibrate on the opening frames before anything runs, so every frame uses one factor
+        # and results stay independent of thread timing.
+        opening = list(itertools.islice(frames, max(1, params.hog.auto_frames)))
+        with clock("hog"):
+            factor = people.calibrate([f.image for f in opening])
+        if resolved is not None:
+            resolved["hog.upscale"] = round(factor, 4)
+        frames = itertools.chain(opening, frames)
+    source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
     position = 0
     try:
         try:
@@ -271,9 +282,10 @@ def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams
         mcap_writer = McapResultWriter(mcap_out)
     bar = tqdm(total=src.frames_to_read, unit="frame", desc=src.name, disable=not progress, leave=False)
     error: BaseException | None = None
+    resolved: dict = {}  # parameter values chosen at run time (hog.auto_upscale)
     try:
         with sigterm_as_exception():
-            for result in run(_counted(iter(src), bar), params):
+            for result in run(_counted(iter(src), bar), params, resolved=resolved):
                 writer.write(result)
                 if renderer is not None:
                     renderer.write(result)
@@ -290,5 +302,6 @@ def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams
             mcap_writer.close()
         reason = None if error is None else (str(error) or error.__class__.__name__)
         writer.close(partial=error is not None, error=reason,
-                     extra={"annotated_frames": renderer.frames if renderer is not None else None})
+                     extra={"annotated_frames": renderer.frames if renderer is not None else None,
+                            "resolved": resolved})
     return out_dir

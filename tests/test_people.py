@@ -166,3 +166,27 @@ def test_detect_regions_matches_full_frame_inside_the_region(shared_dir):
     # Two identical regions: the merge NMS does not count anyone twice.
     twice = detector.detect_regions(image, [tuple(person), tuple(person)])
     assert np.array_equal(twice.xywh, region.xywh)
+
+
+def test_calibrate_lowers_the_resize_for_tall_people_only():
+    """auto_upscale: the factor fits the shortest window seen (times the margin) into 128 px."""
+    from groupleader.types import Detections
+
+    class Fixed(PeopleDetector):
+        def __init__(self, heights, **kw):
+            super().__init__(**kw)
+            self._heights = heights
+
+        def detect(self, image):  # boxes as people.detect reports them (shrunk by box_fraction)
+            h = np.array(self._heights, float) * self.params.box_fraction[1]
+            return Detections(np.column_stack([np.zeros_like(h), np.zeros_like(h), h / 2, h]))
+
+    params = HOGParams(upscale=1.5, auto_upscale=True, auto_margin=0.8, auto_min=0.5)
+    # Shortest window 320 px: 128 / (0.8 * 320) = 1/2.
+    assert Fixed([320, 400], params=params).calibrate([None]) == pytest.approx(0.5)
+    # Shortest 200 px: 128 / 160 = 0.8.
+    assert Fixed([200, 500], params=params).calibrate([None]) == pytest.approx(0.8)
+    # Small people (80 px windows) would need 2.0: capped at upscale.
+    assert Fixed([80], params=params).calibrate([None]) == pytest.approx(1.5)
+    # Nobody seen: upscale unchanged.
+    assert Fixed([], params=params).calibrate([None]) == pytest.approx(1.5)
