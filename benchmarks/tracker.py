@@ -35,6 +35,7 @@ import numpy as np
 
 from groupleader.dsst import DSSTTracker
 from groupleader.params import DSSTParams
+from groupleader.sources import open_source
 
 SEQUENCES = {
     "pets09-s3mf1": "img",
@@ -46,22 +47,9 @@ THRESHOLDS = np.linspace(0.0, 1.0, 21)
 
 
 def frames(folder: Path, source: str):
-    """Yield (1-based index, BGR image) of an image folder or a video file."""
-    path = folder / source
-    if path.is_dir():
-        files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".jpg", ".png"))
-        for i, f in enumerate(files, start=1):
-            yield i, cv2.imread(str(f))
-    else:
-        cap = cv2.VideoCapture(str(path))
-        i = 0
-        while True:
-            ok, img = cap.read()
-            if not ok:
-                break
-            i += 1
-            yield i, img
-        cap.release()
+    """Yield (1-based index, BGR image) of an image folder or a video file (the tool's own reader)."""
+    for frame in open_source(folder / source):
+        yield frame.index, frame.image
 
 
 def gt_runs(gt_file: Path, n_frames: int, min_length: int) -> list[dict[int, np.ndarray]]:

@@ -86,20 +86,10 @@ def id_colour(track_id: int) -> tuple[int, int, int]:
 
 def iter_frames(source: Path, last: int):
     """Yield (k, BGR image) for k = 1..last from an image folder or a video file."""
-    if source.is_dir():
-        files = sorted(p for p in source.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
-        for k, p in enumerate(files[:last], start=1):
-            yield k, cv2.imread(str(p))
-        return
-    cap = cv2.VideoCapture(str(source))
-    k = 0
-    while k < last:
-        ok, img = cap.read()
-        if not ok:
-            break
-        k += 1
-        yield k, img
-    cap.release()
+    from groupleader.sources import open_source
+
+    for frame in open_source(source, end=last):
+        yield frame.index, frame.image
 
 
 def draw(img: np.ndarray, k: int, boxes: np.ndarray) -> np.ndarray:
