@@ -158,18 +158,24 @@ def csv_rows(path: Path):
         raise InputError(path, f"not a readable CSV file: {exc}") from None
 
 
+def csv_header(path: Path, what: str):
+    """(rows after the header, header line number, lower-cased header fields) of a CSV file;
+    an empty file is an InputError naming ``what`` it should have been."""
+    rows_iter = csv_rows(path)
+    first = next(rows_iter, None)
+    if first is None:
+        raise InputError(path, f"empty {what}")
+    hline, header = first
+    return rows_iter, hline, [h.lower() for h in header]
+
+
 # --- native CSV --------------------------------------------------------------------------
 
 
 def read_native(path: str | Path) -> GroundTruth:
     """Native CSV ``frame,[id,]x,y,w,h,role[,heading_dx,heading_dy]`` (header names the columns)."""
     path = Path(path)
-    rows_iter = csv_rows(path)
-    first = next(rows_iter, None)
-    if first is None:
-        raise InputError(path, "empty ground-truth file")
-    hline, header = first
-    header = [h.lower() for h in header]
+    rows_iter, hline, header = csv_header(path, "ground-truth file")
     missing = [c for c in ("frame", "x", "y", "w", "h", "role") if c not in header]
     if missing:
         raise InputError(path, f"header lacks column(s) {', '.join(missing)}; expected frame,id,x,y,w,h,role", line=hline)
@@ -222,12 +228,7 @@ class RoleTable:
 def read_roles(path: str | Path) -> RoleTable:
     """Roles CSV ``id,role[,first_frame,last_frame]`` with header (frames inclusive, 1-based)."""
     path = Path(path)
-    rows_iter = csv_rows(path)
-    first = next(rows_iter, None)
-    if first is None:
-        raise InputError(path, "empty roles file")
-    hline, header = first
-    header = [h.lower() for h in header]
+    rows_iter, hline, header = csv_header(path, "roles file")
     if header[:2] != ["id", "role"] or header[2:] not in ([], ["first_frame", "last_frame"]):
         raise InputError(path, "header must be id,role or id,role,first_frame,last_frame", line=hline)
     ranges: dict[int, list[tuple[float, float, str, int]]] = {}
