@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from groupleader.evaluation.manifest import VideoSpec, read_manifest  # noqa: E402
 from groupleader.params import HOGParams, MatchingParams, MotionParams, RoleParams, to_dict  # noqa: E402
 
 SCENARIOS = ("transitory", "stationary-soft", "stationary-hard", "all-move", "cameraman", "false-positive")
@@ -146,16 +147,8 @@ def replay(det: dict[str, np.ndarray], roles: RoleParams, *, matching: MatchingP
 # --- videos -------------------------------------------------------------------------------
 
 
-@dataclasses.dataclass(frozen=True)
-class Video:
-    name: str
-    source: Path
-    gt: Path
-    roles: Path | None = None
-    sampling_rate: int = 10
-    state: str | None = None
-    start: int = 1
-    end: int | None = None
+# A video to score: the manifest's own entry type (synthetic scenes get one built here).
+Video = VideoSpec
 
 
 def synthetic_videos(seeds, cache: Path, scenarios=SCENARIOS) -> list[Video]:
@@ -173,11 +166,8 @@ def synthetic_videos(seeds, cache: Path, scenarios=SCENARIOS) -> list[Video]:
 
 
 def real_videos(manifest: Path = ROOT / "datasets" / "real.toml") -> list[Video]:
-    from groupleader.evaluation.manifest import read_manifest
-
     m = read_manifest(manifest)
-    return [Video(v.name, v.source, v.gt, v.roles, v.sampling_rate, v.state, v.start, v.end) for v in m.videos
-            if v.source.exists()]
+    return [v for v in m.videos if v.source.exists()]
 
 
 def _cache_one(args) -> str:
