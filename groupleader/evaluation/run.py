@@ -56,6 +56,12 @@ class LeaderTrack:
     heading: np.ndarray
 
 
+def _in_run(path: str | Path, name: str) -> Path:
+    """``path`` itself, or the file ``name`` inside it when ``path`` is a run folder."""
+    path = Path(path)
+    return path / name if path.is_dir() else path
+
+
 def _header(path: Path, rows, expected: tuple[str, ...]) -> dict[str, int]:
     first = next(rows, None)
     if first is None:
@@ -70,9 +76,7 @@ def _header(path: Path, rows, expected: tuple[str, ...]) -> dict[str, int]:
 
 def read_detections(path: str | Path) -> Predictions:
     """Read ``detections.csv`` (a file or the run folder holding it)."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "detections.csv"
+    path = _in_run(path, "detections.csv")
     if not path.is_file():
         raise InputError(path, "detections.csv not found (is this a run folder written by 'groupleader analyze'?)")
     rows = csv_rows(path)
@@ -117,9 +121,7 @@ def _flag(text: str, path: Path, line: int) -> bool:
 
 def read_leader(path: str | Path) -> LeaderTrack | None:
     """Read ``leader.csv`` (file or run folder); None when the run has none."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "leader.csv"
+    path = _in_run(path, "leader.csv")
     if not path.is_file():
         return None
     rows = csv_rows(path)
@@ -150,9 +152,7 @@ def read_leader(path: str | Path) -> LeaderTrack | None:
 
 def read_params(path: str | Path) -> dict | None:
     """``params.json`` of a run folder as a dict; None when absent."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "params.json"
+    path = _in_run(path, "params.json")
     if not path.is_file():
         return None
     try:
