@@ -11,6 +11,12 @@ frames HOG ran on, and the propagated frames would never be scored.
 
     PYTHONPATH=. python benchmarks/speed.py --runs /tmp/speed \\
         --variant every-frame: --variant k5:pipeline.detect_every=5 [--readme benchmarks/README.md]
+
+Role accuracy reacts to any change in the boxes, even one that is not a change in quality: a
+0.7 % different frame resize (``hog.upscale`` 1.49 instead of 1.5) moves the paper logic's
+accuracy by 9 points. ``--jitter hog.upscale=1.49,1.5,1.51`` runs every variant once per value
+and reports the mean and the range (min-max) over them, so a variant's change can be read
+against the baseline's own spread.
 """
 
 from __future__ import annotations
@@ -83,6 +89,29 @@ def summary(evals) -> dict[str, float]:
             "recall": 100.0 * matched / gt if gt else float("nan")}
 
 
+def parse_jitter(text: str | None) -> tuple[str | None, list[str | None]]:
+    """``stage.field=v1,v2`` -> (key, [v1, v2]); None -> (None, [None]), one plain run."""
+    if not text:
+        return None, [None]
+    key, _, values = text.partition("=")
+    return key, [v.strip() for v in values.split(",") if v.strip()]
+
+
+def pooled(parts: list[dict[str, float]]) -> dict[str, float]:
+    """Mean of each summary figure over jitter runs, with ``<name>_min``/``<name>_max``."""
+    out: dict[str, float] = {}
+    for key in parts[0]:
+        values = [p[key] for p in parts]
+        out[key] = sum(values) / len(values)
+        if len(values) > 1:
+            out[f"{key}_min"], out[f"{key}_max"] = min(values), max(values)
+    return out
+
+
+def _span(s: dict[str, float], key: str) -> str:
+    return f" ({s[key + '_min']:.1f}-{s[key + '_max']:.1f})" if key + "_min" in s else ""
+
+
 def main() -> None:
     from groupleader.evaluation.manifest import read_manifest
 
@@ -94,6 +123,8 @@ def main() -> None:
     ap.add_argument("--sampling-rate", type=int, default=1)
     ap.add_argument("--reuse", action="store_true", help="Reuse runs (and their timing) made with the same params.")
     ap.add_argument("--readme", type=Path, help="Also print the Markdown section for benchmarks/README.md.")
+    ap.add_argument("--jitter", help="stage.field=v1,v2,...: run each variant once per value; report the mean "
+                                     "and the min-max range over them")
     args = ap.parse_args()
     manifest = read_manifest(args.manifest)
     videos = [v for v in manifest.videos if Path(v.source).exists()]
@@ -102,11 +133,18 @@ def main() -> None:
     manifest = dataclasses.replace(manifest, videos=tuple(videos))
     header = machine()
     rows = []
+    jitter_key, jitter_values = parse_jitter(args.jitter)
     for text in args.variant:
         name, overrides = parse_variant(text)
-        evals, frames, seconds = run_variant(manifest, name, overrides, args.runs,
-                                             sampling_rate=args.sampling_rate, reuse=args.reuse)
-        s = summary(evals)
+        parts, frames, seconds = [], 0, 0.0
+        for value in jitter_values:
+            extra = {} if jitter_key is None else {jitter_key: value}
+            folder = args.runs if jitter_key is None else args.runs / f"{jitter_key}={value}"
+            evals, f, sec = run_variant(manifest, name, {**overrides, **extra}, folder,
+                                        sampling_rate=args.sampling_rate, reuse=args.reuse)
+            parts.append(summary(evals))
+            frames, seconds = frames + f, seconds + sec
+        s = pooled(parts)
         rows.append((name, overrides, frames / seconds, s))
         print(f"{name}: {frames} frames in {seconds:.1f} s = {frames / seconds:.1f} frames/s; "
               f"accuracy {s['accuracy']:.1f} % (general {s['general']:.1f} %), recall {s['recall']:.1f} %",
@@ -116,9 +154,9 @@ def main() -> None:
              "detection recall (%) | Δ |", "|---|---|---|---|---|---|---|---|---|"]
     for name, overrides, fps, s in rows:
         ov = ", ".join(f"`{k}={v}`" for k, v in overrides.items()) or "(defaults)"
-        lines.append(f"| {name} | {ov} | {fps:.1f} | {fps / base[2]:.2f} | {s['accuracy']:.1f} | "
-                     f"{s['accuracy'] - base[3]['accuracy']:+.1f} | {s['general']:.1f} | {s['recall']:.1f} | "
-                     f"{s['recall'] - base[3]['recall']:+.1f} |")
+        lines.append(f"| {name} | {ov} | {fps:.1f} | {fps / base[2]:.2f} | {s['accuracy']:.1f}{_span(s, 'accuracy')} | "
+                     f"{s['accuracy'] - base[3]['accuracy']:+.1f} | {s['general']:.1f} | "
+                     f"{s['recall']:.1f}{_span(s, 'recall')} | {s['recall'] - base[3]['recall']:+.1f} |")
     print()
     print(f"Machine: {header}")
     print("\n".join(lines))

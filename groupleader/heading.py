@@ -67,10 +67,19 @@ class HeadingEstimator:
         bx1, by1 = min(rx1, int(round(x + w))) - rx0, min(ry1, int(round(y + h))) - ry0
         if rx1 - rx0 < 4 or ry1 - ry0 < 4 or bx1 - bx0 < 1 or by1 - by0 < 1:
             return None
+        a, b = prev_gray[ry0:ry1, rx0:rx1], gray[ry0:ry1, rx0:rx1]
+        f = 1.0
+        if p.max_height is not None and ry1 - ry0 > p.max_height:
+            f = p.max_height / (ry1 - ry0)
+            size = (max(4, int(round((rx1 - rx0) * f))), int(p.max_height))
+            a = cv2.resize(a, size, interpolation=cv2.INTER_AREA)
+            b = cv2.resize(b, size, interpolation=cv2.INTER_AREA)
         flow = cv2.calcOpticalFlowFarneback(
-            prev_gray[ry0:ry1, rx0:rx1], gray[ry0:ry1, rx0:rx1], None,
-            p.pyr_scale, p.levels, p.winsize, p.iterations, p.poly_n, p.poly_sigma, 0,
-        )  # (h, w, 2): (dx, dy) per pixel
+            a, b, None, p.pyr_scale, p.levels, p.winsize, p.iterations, p.poly_n, p.poly_sigma, 0,
+        )  # (h, w, 2): (dx, dy) per pixel of the (possibly shrunk) ROI
+        if f != 1.0:
+            # Back to full-size ROI pixels: sample positions map through the same resize.
+            flow = cv2.resize(flow, (rx1 - rx0, ry1 - ry0), interpolation=cv2.INTER_LINEAR) / np.float32(f)
         if p.mode == "body":
             sample = flow[by0:by1, bx0:bx1]
         else:

@@ -105,6 +105,9 @@ class HeadingParams:
     pyr_scale: float = 0.5
     levels: int = 4
     winsize: int = 31
+    # A speed option (ours, issue 8): the ROI is shrunk to at most this many px tall before the
+    # flow (vectors scaled back), so a close-up leader costs what a far one does. None = full size.
+    max_height: int | None = None
     iterations: int = 3
     poly_n: int = 5
     poly_sigma: float = 1.2
@@ -151,6 +154,17 @@ class HOGParams:
     auto_frames: int = 5
     auto_margin: float = 0.8
     auto_min: float = 0.5
+    # A speed option (ours, issue 8) that keeps OpenCV's pyramid grid: levels below ``min_level``
+    # (the finest, where the window finds the shortest people; level k's window is
+    # 128 * scale**k px of the resized frame) are not scored. They are most of HOG's work
+    # (scale 1.1: levels 0-3 are 53 %). Boxes found wholly on the kept levels are exactly
+    # detectMultiScale's (groupleader/pyramid.py). ``auto_levels`` runs every level on the
+    # opening ``auto_frames`` frames and sets ``min_level`` to the finest level any detection
+    # came from there, less ``levels_margin`` (people 1.1**2 = 21 % shorter are still found);
+    # the level used is written to params.json ("resolved").
+    min_level: int = 0
+    auto_levels: bool = False
+    levels_margin: int = 2
 
 
 @dataclass(frozen=True)
@@ -300,8 +314,18 @@ class PipelineParams:
     #: tracker between. 1 = every frame, as the paper.
     detect_every: int = 1
     #: Boxes on frames between detections: ``lk`` (pyramidal Lucas-Kanade on Shi-Tomasi corners
-    #: in each box, median shift and scale; seed 001 Fig. 3), ``hold`` (the last boxes) or ``none``.
+    #: in each box, median shift and scale; seed 001 Fig. 3), ``interpolate`` (ours: frames wait
+    #: for the next detection; a person found at both ends gets the straight line between the two
+    #: HOG boxes, others are carried by LK from the end that found them;
+    #: ``propagate.SegmentInterpolator``), ``hold`` (the last boxes) or ``none``.
     propagate: str = "lk"
+    #: ``interpolate``: IoU a box carried from one detection to the next needs to pair with a box
+    #: there (ours; 0.3 is the loose overlap of SORT-style association for moving boxes).
+    interp_iou: float = 0.3
+    #: ``interpolate``: SVM margin from which an unpaired box is carried over the whole interval
+    #: (a person HOG missed at the other end); weaker ones over the half next to their detection.
+    #: Ours: 1.0 is below the median margin of HOG's boxes on the real sequences (2.2).
+    interp_confident: float = 1.0
     #: Where HOG looks: ``frame`` (everywhere, the paper) or ``motion`` (the motion box of 4.1 grown
     #: by one detection window; the whole frame on frames without a motion box).
     detect_regions: str = "frame"
@@ -321,8 +345,8 @@ class PipelineParams:
     def __post_init__(self) -> None:
         if self.detect_every < 1:
             raise ValueError(f"pipeline.detect_every must be >= 1, got {self.detect_every}")
-        if self.propagate not in ("lk", "hold", "none"):
-            raise ValueError(f"pipeline.propagate must be lk, hold or none, got {self.propagate!r}")
+        if self.propagate not in ("lk", "interpolate", "hold", "none"):
+            raise ValueError(f"pipeline.propagate must be lk, interpolate, hold or none, got {self.propagate!r}")
         if self.detect_regions not in ("frame", "motion"):
             raise ValueError(f"pipeline.detect_regions must be frame or motion, got {self.detect_regions!r}")
         if self.hog_threads < 0 or self.decode_ahead < 0:

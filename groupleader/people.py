@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from groupleader.params import HOGParams
+from groupleader.pyramid import LevelDetector
 from groupleader.types import Detections
 
 
@@ -66,6 +67,13 @@ class PeopleDetector:
         self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
         self._window = tuple(self._hog.winSize)  # (w, h) = (64, 128)
         self.upscale = params.upscale  # the resize in use; :meth:`calibrate` may lower it
+        self.min_level = params.min_level  # finest pyramid level scored; :meth:`calibrate` may raise it
+        if (params.min_level > 0 or params.auto_levels) and params.use_meanshift_grouping:
+            raise ValueError("hog.min_level / hog.auto_levels need OpenCV's default grouping "
+                             "(hog.use_meanshift_grouping=false)")
+        self._levels = LevelDetector(self._hog, hit_threshold=params.hit_threshold, win_stride=params.win_stride,
+                                     padding=params.padding, scale=params.scale,
+                                     group_threshold=params.group_threshold, threads=2)
 
     def calibrate(self, images: Sequence[np.ndarray]) -> float:
         """Choose the resize from the people on ``images`` (``HOGParams.auto_upscale``).
@@ -81,6 +89,27 @@ class PeopleDetector:
             shortest = float(np.min(np.concatenate(heights)))
             self.upscale = float(np.clip(self._window[1] / (p.auto_margin * shortest), p.auto_min, p.upscale))
         return self.upscale
+
+    def calibrate_levels(self, images: Sequence[np.ndarray]) -> int:
+        """Choose ``min_level`` from the people on ``images`` (``HOGParams.auto_levels``).
+
+        Every level is scored on ``images``; each detection's window height ``h`` (its box over
+        ``box_fraction``, in px of the resized frame) names its level
+        ``round(log(h / 128) / log(scale))``, and ``min_level`` becomes the finest of them less
+        ``levels_margin`` (0 when nobody is found, so nothing is skipped). Returns the level now
+        in use.
+        """
+        p = self.params
+        self.min_level = 0
+        levels = []
+        for image in images:
+            found = self.detect(image)
+            if len(found):
+                window = found.xywh[:, 3] / p.box_fraction[1] * self._factor(image.shape[1])
+                levels.append(np.rint(np.log(window / self._window[1]) / np.log(p.scale)))
+        if levels:
+            self.min_level = int(max(0, np.min(np.concatenate(levels)) - p.levels_margin))
+        return self.min_level
 
     def detect(self, image: np.ndarray) -> Detections:
         """People in one frame.
@@ -134,15 +163,18 @@ class PeopleDetector:
             return np.zeros((0, 4)), np.zeros(0)
         if f != 1.0:
             image = cv2.resize(image, (new_w, new_h), interpolation=cv2.INTER_LINEAR)
-        rects, weights = self._hog.detectMultiScale(
-            image,
-            hitThreshold=p.hit_threshold,
-            winStride=p.win_stride,
-            padding=p.padding,
-            scale=p.scale,
-            groupThreshold=p.group_threshold,
-            useMeanshiftGrouping=p.use_meanshift_grouping,
-        )
+        if self.min_level > 0:
+            rects, weights = self._levels.detect(image, levels=range(self.min_level, int(self._hog.nlevels)))
+        else:
+            rects, weights = self._hog.detectMultiScale(
+                image,
+                hitThreshold=p.hit_threshold,
+                winStride=p.win_stride,
+                padding=p.padding,
+                scale=p.scale,
+                groupThreshold=p.group_threshold,
+                useMeanshiftGrouping=p.use_meanshift_grouping,
+            )
         if len(rects) == 0:
             return np.zeros((0, 4)), np.zeros(0)
         # Boxes are scaled by the true per-axis ratio, which differs from f by the rounding above.

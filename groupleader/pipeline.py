@@ -30,7 +30,7 @@ from groupleader.motion import MotionDetector, box_motion
 from groupleader.outputs import RunWriter
 from groupleader.params import AnalyzeParams, RoleParams, to_dict
 from groupleader.people import PeopleDetector
-from groupleader.propagate import BoxPropagator
+from groupleader.propagate import BoxPropagator, SegmentInterpolator
 from groupleader.roles.common import ActivenessFilter
 from groupleader.schedule import is_keyframe, prefetch
 from groupleader.sources import Source, open_source
@@ -105,6 +105,8 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     activeness = ActivenessFilter(params=params.roles)
     roles = make_role_logic(params.roles)
     propagator = BoxPropagator(params=sched) if sched.detect_every > 1 and sched.propagate == "lk" else None
+    interpolator = (SegmentInterpolator(params=sched)
+                    if sched.detect_every > 1 and sched.propagate == "interpolate" else None)
     leader = None
     if sched.track_leader:
         from groupleader.leader import LeaderTracker
@@ -140,6 +142,20 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     def settle(item: _InFlight) -> Iterator[FrameResult]:
         """Detections of the oldest frame in flight (HOG or propagated), then matching and roles."""
         frame = item.frame
+        if interpolator is not None:
+            # Frames between detections wait for the next one, then all go on in order.
+            with clock("propagate"):
+                gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
+                if not item.key:
+                    done = interpolator.add(item, gray)
+            if item.key:
+                with clock("hog"):
+                    dets = item.future.result() if item.future is not None else detect(frame, item.box)
+                with clock("propagate"):
+                    done = interpolator.close(item, gray, dets)
+            for ready, dets in done:
+                yield from consume(ready, dets)
+            return
         gray = None
         if propagator is not None:
             with clock("propagate"):
@@ -155,6 +171,11 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
         else:
             dets = Detections.empty()
         carried.update(dets=dets, gray=gray)
+        yield from consume(item, dets)
+
+    def consume(item: _InFlight, dets: Detections) -> Iterator[FrameResult]:
+        """Matching and the role logic on one frame's boxes, in frame order."""
+        frame = item.frame
         motion_boxes[frame.index] = item.box
         with clock("matching"):
             dets.motion = box_motion(item.mask, dets.xywh)
@@ -176,16 +197,24 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     def drain() -> Iterator[FrameResult]:
         while pending:
             yield from settle(pending.popleft())
+        if interpolator is not None:
+            for ready, dets in interpolator.flush():
+                yield from consume(ready, dets)
 
     frames = iter(frames)
-    if params.hog.auto_upscale:
+    if params.hog.auto_upscale or params.hog.auto_levels:
         # Calibrate on the opening frames before anything runs, so every frame uses one factor
         # and results stay independent of thread timing.
         opening = list(itertools.islice(frames, max(1, params.hog.auto_frames)))
         with clock("hog"):
-            factor = people.calibrate([f.image for f in opening])
-        if resolved is not None:
-            resolved["hog.upscale"] = round(factor, 4)
+            if params.hog.auto_upscale:
+                factor = people.calibrate([f.image for f in opening])
+                if resolved is not None:
+                    resolved["hog.upscale"] = round(factor, 4)
+            if params.hog.auto_levels:
+                level = people.calibrate_levels([f.image for f in opening])
+                if resolved is not None:
+                    resolved["hog.min_level"] = level
         frames = itertools.chain(opening, frames)
     source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
     position = 0

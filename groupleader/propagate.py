@@ -101,3 +101,86 @@ class BoxPropagator:
             cx, cy = x + w / 2 + dx, y + h / 2 + dy
             out[k] = (cx - w * scale / 2, cy - h * scale / 2, w * scale, h * scale)
         return Detections(out, detections.scores.copy())
+
+
+class SegmentInterpolator:
+    """Boxes between two detections from both ends (``propagate = "interpolate"``; ours).
+
+    Analysis is offline, so the frames between keyframes t0 and t1 can wait for t1's detections.
+    Call :meth:`close` on every keyframe and :meth:`add` on every frame between; each returns
+    the finished frames, in order, as ``(payload, Detections)``; :meth:`flush` ends the video.
+
+    Between t0 and t1 (L = t1 - t0 frames apart, frame t0 + o):
+
+    - a person found at both ends (t0's box carried forward by Lucas-Kanade overlaps a t1 box by
+      IoU >= ``interp_iou``, pairs chosen by the Hungarian method) gets the straight-line blend
+      ``(1 - o / L) * box_t0 + (o / L) * box_t1`` of the two HOG boxes: HOG's error at either
+      end, not the tracker's drift, which grows with o (measured in benchmarks/README.md);
+    - a box found only at t0 is carried forward, and one found only at t1 carried backward, by
+      Lucas-Kanade; over the whole interval when its SVM margin reaches ``interp_confident``
+      (a person HOG missed at the other end), else only over the half next to its own detection
+      (HOG's one-frame false positives then last about as long as at every-frame HOG).
+    """
+
+    def __init__(self, *, params: PipelineParams = PipelineParams()):
+        self.params = params
+        self.propagator = BoxPropagator(params=params)
+        self._start: tuple[np.ndarray, Detections] | None = None  # (grey, detections) at t0
+        self._held: list[tuple[object, np.ndarray, Detections]] = []  # (payload, grey, forward boxes)
+
+    def add(self, payload, gray: np.ndarray) -> list[tuple[object, Detections]]:
+        """Hold a frame between keyframes (grey (H, W) uint8); nothing is finished yet, unless no
+        keyframe came before, when the frame gets no boxes at once."""
+        if self._start is None:
+            return [(payload, Detections.empty())]
+        prev_gray, prev = (self._held[-1][1], self._held[-1][2]) if self._held else self._start
+        self._held.append((payload, gray, self.propagator.update(prev_gray, gray, prev)))
+        return []
+
+    def close(self, payload, gray: np.ndarray, dets: Detections) -> list[tuple[object, Detections]]:
+        """Keyframe t1 with its HOG ``dets``: the held frames' boxes, then this frame's."""
+        out = self._finish(gray, dets) if self._start is not None else []
+        self._start, self._held = (gray, dets), []
+        return out + [(payload, dets)]
+
+    def flush(self) -> list[tuple[object, Detections]]:
+        """No keyframe follows (end of the video): held frames keep their forward boxes."""
+        out = [(payload, fw) for payload, _, fw in self._held]
+        self._held = []
+        return out
+
+    def _finish(self, gray: np.ndarray, dets: Detections) -> list[tuple[object, Detections]]:
+        from groupleader.evaluation.matching import associate
+
+        if not self._held:
+            return []
+        p = self.params
+        gray0, start = self._start
+        span = len(self._held) + 1  # L
+        last_gray, last = self._held[-1][1], self._held[-1][2]
+        arrived = self.propagator.update(last_gray, gray, last)  # t0's boxes carried onto t1
+        pairs, only0, only1 = associate(arrived.xywh, dets.xywh, iou_threshold=p.interp_iou)
+        # t1's unpaired boxes carried backward, frame by frame, onto the held frames.
+        backward: list[Detections] = [Detections.empty()] * len(self._held)
+        if len(only1):
+            cur, cur_gray = Detections(dets.xywh[only1], dets.scores[only1]), gray
+            for i in range(len(self._held) - 1, -1, -1):
+                cur = self.propagator.update(cur_gray, self._held[i][1], cur)
+                backward[i], cur_gray = cur, self._held[i][1]
+        sure0 = start.scores[only0] >= p.interp_confident
+        sure1 = dets.scores[only1] >= p.interp_confident
+        out = []
+        for i, (payload, _, fw) in enumerate(self._held):
+            o = i + 1
+            w = o / span
+            boxes = [(1 - w) * start.xywh[pairs[:, 0]] + w * dets.xywh[pairs[:, 1]]]
+            scores = [(1 - w) * start.scores[pairs[:, 0]] + w * dets.scores[pairs[:, 1]]]
+            near0, near1 = 2 * o < span, 2 * o >= span
+            keep0 = sure0 | near0
+            boxes.append(fw.xywh[only0][keep0])
+            scores.append(fw.scores[only0][keep0])
+            keep1 = sure1 | near1
+            boxes.append(backward[i].xywh[keep1])
+            scores.append(backward[i].scores[keep1])
+            out.append((payload, Detections(np.concatenate(boxes).reshape(-1, 4), np.concatenate(scores))))
+        return out

@@ -52,6 +52,20 @@ def test_heading_angle_and_speed(mode):
     assert mag == pytest.approx(2.0, rel=0.15)
 
 
+@pytest.mark.parametrize("mode", ["body", "centroid"])
+def test_shrunk_roi_keeps_the_heading_in_full_size_pixels(mode):
+    # The ROI (box + 10 % margins = 120 px tall) is flowed at 60 px, then scaled back: the
+    # same 2 px/frame at 30 degrees, within the full-size test's tolerances.
+    angle = math.radians(30)
+    v = (2 * math.cos(angle), 2 * math.sin(angle))
+    full = _run(HeadingParams(mode=mode, interval=5), v, 5)[-1]
+    small = _run(HeadingParams(mode=mode, interval=5, max_height=60), v, 5)[-1]
+    assert math.degrees(math.atan2(small[1], small[0])) == pytest.approx(30, abs=5)
+    assert small[2] == pytest.approx(2.0, rel=0.15)
+    # A limit above the ROI's height changes nothing.
+    assert _run(HeadingParams(mode=mode, interval=5, max_height=500), v, 5)[-1] == full
+
+
 def test_interval_semantics():
     # Interval 3: running mean until 3 flows are in, then the last completed interval only.
     params = HeadingParams(interval=3)

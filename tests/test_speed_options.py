@@ -20,7 +20,7 @@ from groupleader.motion import MotionDetector, box_motion
 from groupleader.params import AnalyzeParams, PipelineParams
 from groupleader.people import PeopleDetector
 from groupleader.pipeline import analyze, make_role_logic, run
-from groupleader.propagate import BoxPropagator, shift_and_scale
+from groupleader.propagate import BoxPropagator, SegmentInterpolator, shift_and_scale
 from groupleader.roles.common import ActivenessFilter
 from groupleader.schedule import is_keyframe, prefetch
 from groupleader.types import LEADER, Detections, Frame
@@ -166,6 +166,74 @@ def test_lk_keeps_boxes_it_cannot_follow():
     dets = Detections(np.array([[10.0, 10.0, 30.0, 60.0]]))
     np.testing.assert_array_equal(BoxPropagator().update(flat, flat, dets).xywh, dets.xywh)
     assert len(BoxPropagator().update(flat, flat, Detections.empty())) == 0
+
+
+def _sliding(n, step=(2, 1)):
+    """n grey frames of one texture moving ``step`` px per frame (frame t shifted by t * step)."""
+    big = texture(3, (320, 440))
+    return [big[40 - t * step[1]:280 - t * step[1], 60 - t * step[0]:380 - t * step[0]] for t in range(n)]
+
+
+def test_interpolate_blends_boxes_found_at_both_ends():
+    frames = _sliding(7)
+    interp = SegmentInterpolator(params=PipelineParams(detect_every=6, propagate="interpolate"))
+    start = Detections(np.array([[100.0, 60.0, 40.0, 100.0]]), np.array([2.0]))
+    # The next detection (frame 6) is off the texture's motion by (+3, -2) px and 10 % taller:
+    # HOG's own error, which the blend spreads linearly instead of LK's drift.
+    end = Detections(np.array([[100.0 + 12 + 3, 60.0 + 6 - 2, 40.0, 110.0]]), np.array([3.0]))
+    assert interp.close("f0", frames[0], start) == [("f0", start)]
+    for t in range(1, 6):
+        assert interp.add(f"f{t}", frames[t]) == []  # held until frame 6's detections
+    done = interp.close("f6", frames[6], end)
+    assert [name for name, _ in done] == ["f1", "f2", "f3", "f4", "f5", "f6"]
+    for t, (_, dets) in enumerate(done[:-1], start=1):
+        w = t / 6
+        np.testing.assert_allclose(dets.xywh, (1 - w) * start.xywh + w * end.xywh)
+        np.testing.assert_allclose(dets.scores, [(1 - w) * 2.0 + w * 3.0])
+    assert done[-1][1] is end
+
+
+def test_interpolate_carries_unpaired_boxes_from_their_own_end():
+    frames = _sliding(7)
+    params = PipelineParams(detect_every=6, propagate="interpolate", interp_confident=1.0)
+    interp = SegmentInterpolator(params=params)
+    # Frame 0: a strong box (margin 1.5) and a weak one (0.5), both on the moving texture; frame 6
+    # finds neither, but a weak box (0.4) and a strong one (2.5) elsewhere.
+    start = Detections(np.array([[60.0, 40.0, 40.0, 100.0], [200.0, 40.0, 40.0, 100.0]]), np.array([1.5, 0.5]))
+    end = Detections(np.array([[140.0, 120.0, 30.0, 80.0], [240.0, 130.0, 30.0, 80.0]]), np.array([0.4, 2.5]))
+    interp.close(0, frames[0], start)
+    for t in range(1, 6):
+        interp.add(t, frames[t])
+    done = dict(interp.close(6, frames[6], end))
+    for t in range(1, 6):
+        boxes = done[t].xywh
+        # Strong ones over the whole interval; weak ones only on their half (2t < 6 for frame
+        # 0's, 2t >= 6 for frame 6's).
+        expected = {(0, 0)} | ({(0, 1)} if 2 * t < 6 else set()) | ({(1, 0)} if 2 * t >= 6 else set()) | {(1, 1)}
+        assert len(boxes) == len(expected)
+        # Frame 0's strong box moves with the texture: (+2, +1) px a frame.
+        np.testing.assert_allclose(boxes[0], start.xywh[0] + [2 * t, t, 0, 0], atol=1.0)
+        # Frame 6's strong box, carried backward, sits where the texture was: (6 - t) frames back.
+        np.testing.assert_allclose(boxes[-1], end.xywh[1] - [2 * (6 - t), 6 - t, 0, 0], atol=1.0)
+    # At the end of a video, held frames keep their forward boxes; before any keyframe, none.
+    tail = SegmentInterpolator(params=params)
+    assert len(tail.add("early", frames[0])[0][1]) == 0
+    tail.close(0, frames[0], start)
+    tail.add(1, frames[1])
+    (name, dets), = tail.flush()
+    assert name == 1 and len(dets) == 2 and tail.flush() == []
+
+
+def test_interpolate_in_the_pipeline_keeps_hog_frames_and_order(scene):
+    plain = summarise(run(iter(scene[:13]), params_with(detect_every=6, propagate="interpolate")))
+    assert [row[0] for row in plain] == list(range(1, 14))
+    hog = PeopleDetector(params=params_with().hog)
+    for k in (1, 7, 13):  # keyframes carry HOG's own boxes
+        assert sorted(map(tuple, np.round(hog.detect(scene[k - 1].image).xywh, 6).tolist())) == sorted(
+            map(tuple, plain[k - 1][2]))
+    threaded = summarise(run(iter(scene[:13]), params_with(detect_every=6, propagate="interpolate",
+                                                           hog_threads=2, decode_ahead=2)))
+    assert threaded == plain
 
 
 def test_shift_and_scale_by_hand():
