@@ -104,6 +104,8 @@ def main() -> None:
     ap.add_argument("--frames", type=int, help="Only the first N frames of each sequence.")
     ap.add_argument("--set", dest="sets", action="append", default=[], help="stage.field=value for 'defaults'.")
     ap.add_argument("--sequence", action="append", help="Only these sequences (names of SEQUENCES).")
+    ap.add_argument("--stages-of-set", action="store_true",
+                    help="Time the stages with the --set parameters (on one thread) instead of every-frame HOG.")
     args = ap.parse_args()
     overrides = dict(s.split("=", 1) for s in args.sets)
     every = AnalyzeParams().with_overrides(EVERY_FRAME)
@@ -119,14 +121,17 @@ def main() -> None:
     for name, path in present.items():
         n, seconds = decode_only(path, args.frames)
         decode_ms = 1000 * seconds / n
-        n, totals = timed_stages(path, every, args.frames)
+        staged = default.with_overrides({k: v for k, v in EVERY_FRAME.items() if k != "pipeline.detect_every"
+                                         and k != "pipeline.detect_regions"}) if args.stages_of_set else every
+        n, totals = timed_stages(path, staged, args.frames)
         per[name] = {"decode-only": decode_ms, **{s: 1000 * totals.get(s, 0.0) / n for s in STAGES}}
         fn, fs = end_to_end(path, every, args.frames)
         dn, ds = end_to_end(path, default, args.frames)
         e2e[name] = (1000 / decode_ms, fn / fs, dn / ds)
         print(f"{name}: {n} frames done", flush=True)
     cols = list(per)
-    lines = ["| stage (every-frame HOG) | " + " | ".join(f"{c} ms/frame | × decode" for c in cols) + " |",
+    label = "stage (--set, one thread)" if args.stages_of_set else "stage (every-frame HOG)"
+    lines = [f"| {label} | " + " | ".join(f"{c} ms/frame | × decode" for c in cols) + " |",
              "|---|" + "---|---|" * len(cols)]
     for stage in ("decode-only", *STAGES):
         cells = []

@@ -57,12 +57,13 @@ def _overrides(pairs: tuple[str, ...]) -> dict[str, str]:
     return out
 
 
-def build_params(roles: str | None, state: str | None, sets: tuple[str, ...], params_file: str | None = None):
-    """AnalyzeParams from a params.json (optional), then --roles/--state, then --set overrides."""
+def build_params(roles: str | None, state: str | None, sets: tuple[str, ...], params_file: str | None = None,
+                 *, fast: bool = False):
+    """AnalyzeParams from a params.json (optional), then --fast, --roles/--state, --set overrides."""
     import json
 
     from groupleader.errors import InputError
-    from groupleader.params import AnalyzeParams
+    from groupleader.params import FAST, AnalyzeParams
 
     params = AnalyzeParams()
     try:
@@ -73,6 +74,8 @@ def build_params(roles: str | None, state: str | None, sets: tuple[str, ...], pa
                 raise InputError(params_file, f"cannot read parameters ({exc})") from None
             params = AnalyzeParams.from_dict(data.get("params", data))
         flat = _overrides(sets)
+        if fast:
+            flat = {**FAST, **flat}
         if roles:
             flat.setdefault("roles.mode", roles)
         if state:
@@ -94,10 +97,13 @@ def build_params(roles: str | None, state: str | None, sets: tuple[str, ...], pa
 @click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE",
               help="Override a parameter, e.g. --set hog.upscale=2 (see params.json for names).")
 @click.option("--params", "params_file", type=click.Path(dir_okay=False), help="Start from this params.json.")
+@click.option("--fast", is_flag=True,
+              help="HOG on every 12th frame, boxes interpolated between (about 8x faster; "
+                   "benchmarks/README.md 'Speed' gives what it costs).")
 @click.option("--no-video", is_flag=True, help="Skip rendering annotated.mp4.")
 @click.option("--mcap-out", type=click.Path(dir_okay=False), help="Also write results as Foxglove annotations.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
-def analyze(source, out_dir, roles, state, start, end, topic, sets, params_file, no_video, mcap_out, quiet):
+def analyze(source, out_dir, roles, state, start, end, topic, sets, params_file, fast, no_video, mcap_out, quiet):
     """Find people, decide roles, track the leader in SOURCE.
 
     SOURCE is a video file, a folder of images (sorted by the number in their names), a MOT
@@ -110,7 +116,7 @@ def analyze(source, out_dir, roles, state, start, end, topic, sets, params_file,
     from groupleader.pipeline import analyze as run_analyze
     from groupleader.sources import open_source
 
-    params = build_params(roles, state, sets, params_file)
+    params = build_params(roles, state, sets, params_file, fast=fast)
     src = open_source(source, start=start, end=end, topic=topic)
     out = Path(out_dir) if out_dir else Path("runs") / src.name
     began = time.perf_counter()

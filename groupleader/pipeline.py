@@ -4,8 +4,9 @@ source -> motion (4.1) -> people (3.2) -> matching (3.2) -> activeness filter + 
 -> leader tracker and heading (5) -> FrameResult -> writers.
 
 Speed options (``PipelineParams``, issue 8): HOG on every k-th frame with Lucas-Kanade
-propagation between (``groupleader.propagate``), HOG restricted to the motion box, HOG on worker
-threads over frames in flight, and a decode thread (``groupleader.schedule``).
+propagation between, or interpolation between two detections, for which the frames between wait
+for the next detection (``groupleader.propagate``); HOG restricted to the motion box, HOG on
+worker threads over frames in flight, and a decode thread (``groupleader.schedule``).
 """
 
 from __future__ import annotations

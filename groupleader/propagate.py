@@ -152,12 +152,10 @@ class SegmentInterpolator:
     def _finish(self, gray: np.ndarray, dets: Detections) -> list[tuple[object, Detections]]:
         from groupleader.evaluation.matching import associate
 
-        if not self._held:
-            return []
         p = self.params
         gray0, start = self._start
         span = len(self._held) + 1  # L
-        last_gray, last = self._held[-1][1], self._held[-1][2]
+        last_gray, last = (self._held[-1][1], self._held[-1][2]) if self._held else (gray0, start)
         arrived = self.propagator.update(last_gray, gray, last)  # t0's boxes carried onto t1
         pairs, only0, only1 = associate(arrived.xywh, dets.xywh, iou_threshold=p.interp_iou)
         # t1's unpaired boxes carried backward, frame by frame, onto the held frames.

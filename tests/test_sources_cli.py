@@ -85,6 +85,19 @@ def test_analyze_writes_run_folder(tmp_path):
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 8
 
 
+def test_fast_preset_is_written_and_set_wins(tmp_path):
+    folder = write_frames(tmp_path / "img", n=8)
+    out = tmp_path / "run"
+    result = CliRunner().invoke(cli, ["analyze", str(folder), "--out", str(out), "-q", "--no-video", "--fast",
+                                      "--set", "pipeline.detect_every=4"])
+    assert result.exit_code == 0, result.output
+    meta = json.loads((out / "params.json").read_text())
+    assert meta["frames_processed"] == 8
+    assert meta["params"]["pipeline"]["propagate"] == "interpolate"  # from --fast
+    assert meta["params"]["heading"]["max_height"] == 128
+    assert meta["params"]["pipeline"]["detect_every"] == 4  # --set overrides the preset
+
+
 def test_bad_parameter_is_usage_error(tmp_path):
     folder = write_frames(tmp_path / "img", n=3)
     result = CliRunner().invoke(cli, ["analyze", str(folder), "--set", "hog.nonsense=1"])
