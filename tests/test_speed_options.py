@@ -285,16 +285,24 @@ def test_speed_options_are_validated():
     assert PipelineParams().detect_every >= 1
 
 
-def test_failure_midway_with_threads_keeps_partial_results(tmp_path, scene):
+@pytest.mark.parametrize("propagate", ["lk", "interpolate"])
+def test_failure_midway_with_threads_keeps_partial_results(tmp_path, scene, propagate):
     folder = tmp_path / "img"
     folder.mkdir()
     for frame in scene[:8]:
         cv2.imwrite(str(folder / f"frame_{frame.index:04d}.png"), frame.image)
     (folder / "frame_0005.png").write_bytes(b"garbage")
-    params = params_with(detect_every=2, hog_threads=2, decode_ahead=2)
+    # With interpolate and k = 4, frames 2-4 wait for keyframe 5, which never comes: they must
+    # still be written, with the boxes carried forward from frame 1.
+    k = 2 if propagate == "lk" else 4
+    params = params_with(detect_every=k, propagate=propagate, hog_threads=2, decode_ahead=2)
     with pytest.raises(Exception, match="frame_0005.png"):
         analyze(folder, out_dir=tmp_path / "run", params=params, progress=False)
     meta = json.loads((tmp_path / "run" / "params.json").read_text())
-    assert meta["partial"] is True and meta["params"]["pipeline"]["detect_every"] == 2
+    assert meta["partial"] is True and meta["params"]["pipeline"]["detect_every"] == k
     rows = (tmp_path / "run" / "motion.csv").read_text().splitlines()[1:]
     assert [int(r.split(",")[0]) for r in rows] == [1, 2, 3, 4]
+    if propagate == "interpolate":
+        lines = (tmp_path / "run" / "detections.csv").read_text().splitlines()[1:]
+        per_frame = [sum(1 for r in lines if int(r.split(",")[0]) == f) for f in (1, 2, 3, 4)]
+        assert per_frame[0] > 0 and per_frame[1:] == [per_frame[0]] * 3  # frame 1's people, carried
