@@ -71,11 +71,12 @@ def analyze_job(job: Job, *, opencv_threads: int | None = None) -> str:
     return job.out_dir
 
 
-def plan(manifest: Manifest, out_root: Path, *, roles_mode: str | None = None) -> list[Job]:
+def plan(manifest: Manifest, out_root: Path, *, roles_mode: str | None = None,
+         preset: dict | None = None) -> list[Job]:
     """One Job per manifest video, in manifest order; bad overrides are an InputError."""
     jobs = []
     for video in manifest.videos:
-        params = run_params(video, roles_mode=roles_mode, where=manifest.path)
+        params = run_params(video, roles_mode=roles_mode, where=manifest.path, preset=preset)
         jobs.append(Job(video.name, str(video.source), str(out_root / video.name), params, video.start, video.end))
     return jobs
 
@@ -154,7 +155,8 @@ def _run_dask(jobs: list[Job], address: str, log: Callable[[str], None]) -> list
 
 def run_batch(manifest: str | Path | Manifest, *, out_dir: Path | None = None, workers: int = 1,
               dask: str | None = None, roles_mode: str | None = None, sampling_rate: int | None = None,
-              params: EvalParams = EvalParams(), log: Callable[[str], None] | None = None) -> BatchResult:
+              params: EvalParams = EvalParams(), log: Callable[[str], None] | None = None,
+              preset: dict | None = None) -> BatchResult:
     """Analyse every video of ``manifest`` not finished yet, then score them all.
 
     ``workers``: processes on this machine (1 = serially, in this process). ``dask``: a Dask
@@ -168,7 +170,7 @@ def run_batch(manifest: str | Path | Manifest, *, out_dir: Path | None = None, w
         raise InputError(m.path, f"--workers must be >= 1, got {workers}")
     out_root = Path(out_dir) if out_dir is not None else default_runs_dir(m)
     began = time.perf_counter()
-    jobs = plan(m, out_root, roles_mode=roles_mode)
+    jobs = plan(m, out_root, roles_mode=roles_mode, preset=preset)
     todo = [job for job in jobs if not can_reuse(Path(job.out_dir), job.params)]
     skipped = [job.name for job in jobs if job not in todo]
     for name in skipped:

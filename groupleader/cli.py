@@ -181,6 +181,13 @@ def inspect(path):
 from pathlib import Path as _Path  # noqa: E402  (evaluate/compare take paths)
 
 _EVAL_FORMATS = ("table", "md", "csv", "latex", "json")
+
+
+def _preset(fast: bool) -> dict | None:
+    """The overrides behind ``--fast`` (``params.FAST``), or None."""
+    from groupleader.params import FAST
+
+    return dict(FAST) if fast else None
 _PATH = click.Path(path_type=_Path)
 
 
@@ -203,9 +210,10 @@ _PATH = click.Path(path_type=_Path)
 @click.option("--decimals", type=click.IntRange(0, 6), default=1, show_default=True, help="Digits of percentages.")
 @click.option("--figure", type=_PATH, help="Also write a PNG: accuracy bars and the confusion matrix.")
 @click.option("--out", type=_PATH, help="Write to this file instead of standard output.")
+@click.option("--fast", is_flag=True, help="With --manifest: analyze with the --fast speed settings of analyze.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars or run messages.")
 def evaluate(run_dir, gt, roles_file, manifest, runs_dir, roles_mode, no_run, iou, sampling_rate, total_frames,
-             name, fmt, which, decimals, figure, out, quiet):
+             name, fmt, which, decimals, figure, out, fast, quiet):
     """Score a run folder against ground truth in the paper's Table 2 format (6.3), plus what
     that accuracy hides (confusion, per-role P/R/F1, misses, MOT metrics, leader tracking).
 
@@ -218,7 +226,7 @@ def evaluate(run_dir, gt, roles_file, manifest, runs_dir, roles_mode, no_run, io
     text = evaluate_command(run_dir=run_dir, gt=gt, roles=roles_file, manifest=manifest, runs_dir=runs_dir,
                             roles_mode=roles_mode, no_run=no_run, iou=iou, sampling_rate=sampling_rate,
                             total_frames=total_frames, name=name, fmt=fmt, which=which, decimals=decimals,
-                            figure=figure, out=out, progress=not quiet, log=log)
+                            figure=figure, out=out, progress=not quiet, log=log, preset=_preset(fast))
     if out is None:
         click.echo(text, nl=False)
 
@@ -296,8 +304,9 @@ def demo(out_dir, scenario, seed, roles, sets, sampling_rate, no_video, quiet):
 @click.option("--table", "which", type=click.Choice(["all", "table2", "detection", "roles", "confusion", "mot", "leader"]),
               help="Which table [default: all; table2 for csv].")
 @click.option("--decimals", type=click.IntRange(0, 6), default=1, show_default=True, help="Digits of percentages.")
+@click.option("--fast", is_flag=True, help="Analyze with the --fast speed settings of analyze.")
 @click.option("--quiet", "-q", is_flag=True, help="No per-video messages.")
-def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, fmt, which, decimals, quiet):
+def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, fmt, which, decimals, fast, quiet):
     """Analyse every video of MANIFEST in parallel, then print the evaluation report.
 
     Resumable: videos whose run folder is finished with the same parameters are skipped, an
@@ -309,7 +318,7 @@ def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, f
 
     log = None if quiet else (lambda msg: click.echo(msg, err=True))
     result = run_batch(manifest, out_dir=out_dir, workers=workers, dask=dask_address, roles_mode=roles_mode,
-                       sampling_rate=sampling_rate, log=log)
+                       sampling_rate=sampling_rate, log=log, preset=_preset(fast))
     if log:
         log(f"{len(result.analysed)} analysed, {len(result.skipped)} skipped, {result.seconds:.1f} s")
         for ev in result.evaluations:

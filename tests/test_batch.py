@@ -103,6 +103,25 @@ def test_changed_parameters_are_not_reused(manifest, serial, tmp_path):
     assert json.loads((copy / "clip1" / "params.json").read_text())["params"]["roles"]["mode"] == "exponential"
 
 
+def test_fast_preset_yields_to_the_manifest_and_is_not_reused_as_plain(manifest, serial, tmp_path):
+    out, _ = serial
+    import shutil
+
+    copy = tmp_path / "fast"
+    shutil.copytree(out, copy)
+    result = CliRunner().invoke(cli, ["batch", str(manifest), "--out", str(copy), "--fast", "--table", "table2", "-q"])
+    assert result.exit_code == 0, result.output
+    pipeline = json.loads((copy / "clip1" / "params.json").read_text())["params"]["pipeline"]
+    # --fast brings interpolation; the manifest's own detect_every = 2 wins over the preset's 6.
+    assert pipeline["propagate"] == "interpolate" and pipeline["detect_every"] == 2
+    assert json.loads((out / "clip1" / "params.json").read_text())["params"]["pipeline"]["propagate"] == "lk"
+    # evaluate --manifest --fast reuses those runs (same parameters) instead of analysing again.
+    result = CliRunner().invoke(cli, ["evaluate", "--manifest", str(manifest), "--runs", str(copy), "--fast",
+                                      "--table", "table2"])
+    assert result.exit_code == 0, result.output
+    assert "clip1: reused" in result.output and "analyzed" not in result.output
+
+
 def test_cli_prints_the_report_and_skips_on_rerun(manifest, serial, tmp_path):
     out, _ = serial
     result = CliRunner().invoke(cli, ["batch", str(manifest), "--out", str(out), "--table", "table2"])

@@ -60,7 +60,7 @@ def evaluate_command(*, run_dir: Path | None, gt: Path | None, roles: Path | Non
                      runs_dir: Path | None, roles_mode: str | None, no_run: bool, iou: float,
                      sampling_rate: int | None, total_frames: int | None, name: str | None, fmt: str,
                      which: str | None, decimals: int, figure: Path | None, out: Path | None, progress: bool,
-                     log: Callable[[str], None] | None = None) -> str:
+                     log: Callable[[str], None] | None = None, preset: dict | None = None) -> str:
     """Evaluate one run (``run_dir`` + ``gt``) or a manifest; returns the rendered text (also
     written to ``out`` when given)."""
     params = EvalParams(iou_threshold=iou)
@@ -69,7 +69,8 @@ def evaluate_command(*, run_dir: Path | None, gt: Path | None, roles: Path | Non
             raise InputError(manifest, "give either --manifest or RUN_DIR with --gt, not both")
         m = read_manifest(manifest)
         evals = evaluate_manifest(m, runs_dir=runs_dir, params=params, roles_mode=roles_mode,
-                                  sampling_rate=sampling_rate, progress=progress, run=not no_run, log=log)
+                                  sampling_rate=sampling_rate, progress=progress, run=not no_run, log=log,
+                                  preset=preset)
     else:
         if run_dir is None or gt is None:
             raise InputError(run_dir or ".", "evaluate needs RUN_DIR and --gt GT (or --manifest FILE)")

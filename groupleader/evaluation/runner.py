@@ -20,10 +20,11 @@ from groupleader.evaluation.run import read_params
 from groupleader.params import EvalParams
 
 
-def overrides_for(video: VideoSpec, *, roles_mode: str | None = None) -> dict[str, Any]:
-    """Analyze overrides of a video: its ``params``, then ``state`` (as ``roles.state``), then the
-    command line's ``roles_mode`` (as ``roles.mode``); later ones win."""
-    out = dict(video.params)
+def overrides_for(video: VideoSpec, *, roles_mode: str | None = None,
+                  preset: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Analyze overrides of a video: a ``preset`` (``--fast``), its ``params``, then ``state`` (as
+    ``roles.state``), then the command line's ``roles_mode`` (as ``roles.mode``); later ones win."""
+    out = {**(preset or {}), **video.params}
     if video.state is not None:
         out["roles.state"] = video.state
     if roles_mode is not None:
@@ -60,10 +61,11 @@ def can_reuse(out_dir: Path, params) -> bool:
     return meta.get("params") == _as_json(to_dict(params))
 
 
-def run_params(video: VideoSpec, *, roles_mode: str | None = None, where: Path | None = None):
+def run_params(video: VideoSpec, *, roles_mode: str | None = None, where: Path | None = None,
+               preset: dict[str, Any] | None = None):
     """The AnalyzeParams a manifest video is analysed with; a bad override is an InputError."""
     try:
-        return build_params(overrides_for(video, roles_mode=roles_mode))
+        return build_params(overrides_for(video, roles_mode=roles_mode, preset=preset))
     except (KeyError, ValueError, TypeError) as exc:
         raise InputError(where or video.source, f"video {video.name!r}: {str(exc).strip(chr(34))}") from None
 
@@ -98,7 +100,8 @@ def evaluate_video(video: VideoSpec, run_dir: Path, *, params: EvalParams = Eval
 
 def evaluate_manifest(manifest: Manifest, *, runs_dir: Path | None = None, params: EvalParams = EvalParams(),
                       roles_mode: str | None = None, sampling_rate: int | None = None, progress: bool = True,
-                      run: bool = True, log: Callable[[str], None] | None = None) -> list[VideoEvaluation]:
+                      run: bool = True, log: Callable[[str], None] | None = None,
+                      preset: dict[str, Any] | None = None) -> list[VideoEvaluation]:
     """Run or reuse analyze for every video (``run=False``: only read existing runs) and score
     them; runs go to ``runs_dir/<video name>`` (default ``runs/<manifest name>/``)."""
     runs_dir = Path(runs_dir) if runs_dir is not None else default_runs_dir(manifest)
@@ -106,7 +109,7 @@ def evaluate_manifest(manifest: Manifest, *, runs_dir: Path | None = None, param
     for video in manifest.videos:
         run_dir = runs_dir / video.name
         if run:
-            params_used = run_params(video, roles_mode=roles_mode, where=manifest.path)
+            params_used = run_params(video, roles_mode=roles_mode, where=manifest.path, preset=preset)
             _, reused = ensure_run(video, run_dir, params=params_used, progress=progress)
             if log:
                 log(f"{video.name}: {'reused' if reused else 'analyzed'} {run_dir}")
