@@ -166,6 +166,13 @@ class HOGParams:
     auto_levels: bool = False
     levels_margin: int = 2
 
+    def __post_init__(self) -> None:
+        if self.min_level < 0 or self.levels_margin < 0:
+            raise ValueError("hog.min_level and hog.levels_margin must be >= 0")
+        if (self.min_level > 0 or self.auto_levels) and self.use_meanshift_grouping:
+            raise ValueError("hog.min_level / hog.auto_levels need OpenCV's default grouping "
+                             "(hog.use_meanshift_grouping=false)")
+
 
 @dataclass(frozen=True)
 class MatchingParams:

@@ -67,10 +67,7 @@ class PeopleDetector:
         self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
         self._window = tuple(self._hog.winSize)  # (w, h) = (64, 128)
         self.upscale = params.upscale  # the resize in use; :meth:`calibrate` may lower it
-        self.min_level = params.min_level  # finest pyramid level scored; :meth:`calibrate` may raise it
-        if (params.min_level > 0 or params.auto_levels) and params.use_meanshift_grouping:
-            raise ValueError("hog.min_level / hog.auto_levels need OpenCV's default grouping "
-                             "(hog.use_meanshift_grouping=false)")
+        self.min_level = params.min_level  # finest pyramid level scored; :meth:`calibrate_levels` sets it
         self._levels = LevelDetector(self._hog, hit_threshold=params.hit_threshold, win_stride=params.win_stride,
                                      padding=params.padding, scale=params.scale,
                                      group_threshold=params.group_threshold, threads=2)

@@ -112,6 +112,10 @@ def test_calibrate_levels_from_the_people_seen():
     assert people.calibrate_levels([np.full((240, 320, 3), 128, np.uint8)]) == 0
 
 
-def test_level_options_refuse_meanshift_grouping():
+def test_level_options_refuse_meanshift_grouping_and_negative_levels():
     with pytest.raises(ValueError, match="meanshift"):
-        PeopleDetector(params=HOGParams(min_level=2, use_meanshift_grouping=True))
+        HOGParams(min_level=2, use_meanshift_grouping=True)
+    with pytest.raises(ValueError, match="meanshift"):
+        HOGParams(auto_levels=True, use_meanshift_grouping=True)
+    with pytest.raises(ValueError, match=">= 0"):
+        HOGParams(min_level=-1)
