@@ -68,9 +68,9 @@ class PeopleDetector:
         self._window = tuple(self._hog.winSize)  # (w, h) = (64, 128)
         self.upscale = params.upscale  # the resize in use; :meth:`calibrate` may lower it
         self.min_level = params.min_level  # finest pyramid level scored; :meth:`calibrate_levels` sets it
-        self._levels = LevelDetector(self._hog, hit_threshold=params.hit_threshold, win_stride=params.win_stride,
-                                     padding=params.padding, scale=params.scale,
-                                     group_threshold=params.group_threshold, threads=2)
+        self._levels: LevelDetector | None = None  # only min_level > 0 needs it (and its threads)
+        if self.min_level > 0:
+            self._make_levels()
 
     def calibrate(self, images: Sequence[np.ndarray]) -> float:
         """Choose the resize from the people on ``images`` (``HOGParams.auto_upscale``).
@@ -106,7 +106,14 @@ class PeopleDetector:
                 levels.append(np.rint(np.log(window / self._window[1]) / np.log(p.scale)))
         if levels:
             self.min_level = int(max(0, np.min(np.concatenate(levels)) - p.levels_margin))
+        if self.min_level > 0 and self._levels is None:
+            self._make_levels()  # here, before any frame reaches the HOG threads
         return self.min_level
+
+    def _make_levels(self) -> None:
+        p = self.params
+        self._levels = LevelDetector(self._hog, hit_threshold=p.hit_threshold, win_stride=p.win_stride,
+                                     padding=p.padding, scale=p.scale, group_threshold=p.group_threshold, threads=2)
 
     def detect(self, image: np.ndarray) -> Detections:
         """People in one frame.

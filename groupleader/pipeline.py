@@ -140,6 +140,11 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
                     state = leader.update(frame, box)
             yield FrameResult(frame, motion_boxes.pop(index, None), dets, history, state)
 
+    def hog_result(item: _InFlight) -> Detections:
+        """A keyframe's HOG boxes: from its worker thread, or computed here."""
+        with clock("hog"):
+            return item.future.result() if item.future is not None else detect(item.frame, item.box)
+
     def settle(item: _InFlight) -> Iterator[FrameResult]:
         """Detections of the oldest frame in flight (HOG or propagated), then matching and roles."""
         frame = item.frame
@@ -150,8 +155,7 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
                 if not item.key:
                     done = interpolator.add(item, gray)
             if item.key:
-                with clock("hog"):
-                    dets = item.future.result() if item.future is not None else detect(frame, item.box)
+                dets = hog_result(item)
                 with clock("propagate"):
                     done = interpolator.close(item, gray, dets)
             for ready, dets in done:
@@ -162,8 +166,7 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
             with clock("propagate"):
                 gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
         if item.key:
-            with clock("hog"):
-                dets = item.future.result() if item.future is not None else detect(frame, item.box)
+            dets = hog_result(item)
         elif propagator is not None:
             with clock("propagate"):
                 dets = propagator.update(carried["gray"], gray, carried["dets"])

@@ -150,6 +150,8 @@ class SegmentInterpolator:
         return out
 
     def _finish(self, gray: np.ndarray, dets: Detections) -> list[tuple[object, Detections]]:
+        # The same Hungarian IoU pairing evaluate uses; imported here so scipy loads only when
+        # interpolation runs.
         from groupleader.evaluation.matching import associate
 
         p = self.params
