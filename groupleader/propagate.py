@@ -103,6 +103,49 @@ class BoxPropagator:
         return Detections(out, detections.scores.copy())
 
 
+class PointChain:
+    """Boxes followed through consecutive frames by corners found once (KLT style; ours).
+
+    Unlike :class:`BoxPropagator`, which finds fresh corners in every frame, the Shi-Tomasi
+    corners of each box are found on the first frame only and then followed by Lucas-Kanade
+    (with the forward-backward check); each box moves by the median displacement of its
+    surviving corners since that first frame, at its first size. A box with fewer than
+    ``lk_min_points`` corners left keeps its last shift. Call :meth:`step` once per frame.
+    """
+
+    def __init__(self, gray: np.ndarray, dets: Detections, *, propagator: BoxPropagator):
+        self._p = propagator
+        corners = [propagator._corners(gray, box) for box in dets.xywh]
+        self._owner = np.concatenate([np.full(len(c), k) for k, c in enumerate(corners)] or [np.zeros(0, int)])
+        self._origin = np.concatenate(corners or [np.zeros((0, 2), np.float32)]).reshape(-1, 2).astype(np.float32)
+        self._points = self._origin.copy()
+        self._alive = np.ones(len(self._points), bool)
+        self._start = dets
+        self._shift = np.zeros((len(dets), 2))
+
+    def step(self, previous: np.ndarray, current: np.ndarray) -> Detections:
+        """The boxes on ``current`` (grey (H, W) uint8), following on from ``previous``."""
+        p = self._p.params
+        live = np.flatnonzero(self._alive)
+        if len(live) and previous.shape == current.shape:
+            old = self._points[live].reshape(-1, 1, 2)
+            new, status, _ = cv2.calcOpticalFlowPyrLK(previous, current, old, None, **self._p._lk)
+            good = status.ravel() == 1
+            if p.lk_fb_error > 0:
+                back, status_back, _ = cv2.calcOpticalFlowPyrLK(current, previous, new, None, **self._p._lk)
+                fb = np.linalg.norm(back.reshape(-1, 2) - old.reshape(-1, 2), axis=1)
+                good &= (status_back.ravel() == 1) & (fb <= p.lk_fb_error)
+            self._points[live] = new.reshape(-1, 2)
+            self._alive[live[~good]] = False
+        for k in range(len(self._shift)):
+            mine = self._alive & (self._owner == k)
+            if mine.sum() >= p.lk_min_points:
+                self._shift[k] = np.median(self._points[mine] - self._origin[mine], axis=0)
+        out = self._start.xywh.copy()
+        out[:, :2] += self._shift
+        return Detections(out, self._start.scores.copy())
+
+
 class SegmentInterpolator:
     """Boxes between two detections from both ends (``propagate = "interpolate"``; ours).
 
@@ -112,20 +155,21 @@ class SegmentInterpolator:
 
     Between t0 and t1 (L = t1 - t0 frames apart, frame t0 + o):
 
-    - a person found at both ends (t0's box carried forward by Lucas-Kanade overlaps a t1 box by
-      IoU >= ``interp_iou``, pairs chosen by the Hungarian method) gets the straight-line blend
+    - a person found at both ends (t0's box carried forward by a :class:`PointChain` overlaps a
+      t1 box by IoU >= ``interp_iou``, pairs chosen by the Hungarian method) gets the straight-line blend
       ``(1 - o / L) * box_t0 + (o / L) * box_t1`` of the two HOG boxes: HOG's error at either
       end, not the tracker's drift, which grows with o (measured in benchmarks/README.md);
     - a box found only at t0 is carried forward, and one found only at t1 carried backward, by
-      Lucas-Kanade; over the whole interval when its SVM margin reaches ``interp_confident``
+      a :class:`PointChain`; over the whole interval when its SVM margin reaches ``interp_confident``
       (a person HOG missed at the other end), else only over the half next to its own detection
       (HOG's one-frame false positives then last about as long as at every-frame HOG).
     """
 
     def __init__(self, *, params: PipelineParams = PipelineParams()):
         self.params = params
-        self.propagator = BoxPropagator(params=params)
+        self.propagator = BoxPropagator(params=params)  # its corner finder and LK settings
         self._start: tuple[np.ndarray, Detections] | None = None  # (grey, detections) at t0
+        self._chain: PointChain | None = None  # t0's boxes followed forward
         self._held: list[tuple[object, np.ndarray, Detections]] = []  # (payload, grey, forward boxes)
 
     def add(self, payload, gray: np.ndarray) -> list[tuple[object, Detections]]:
@@ -133,14 +177,15 @@ class SegmentInterpolator:
         keyframe came before, when the frame gets no boxes at once."""
         if self._start is None:
             return [(payload, Detections.empty())]
-        prev_gray, prev = (self._held[-1][1], self._held[-1][2]) if self._held else self._start
-        self._held.append((payload, gray, self.propagator.update(prev_gray, gray, prev)))
+        prev_gray = self._held[-1][1] if self._held else self._start[0]
+        self._held.append((payload, gray, self._chain.step(prev_gray, gray)))
         return []
 
     def close(self, payload, gray: np.ndarray, dets: Detections) -> list[tuple[object, Detections]]:
         """Keyframe t1 with its HOG ``dets``: the held frames' boxes, then this frame's."""
         out = self._finish(gray, dets) if self._start is not None else []
         self._start, self._held = (gray, dets), []
+        self._chain = PointChain(gray, dets, propagator=self.propagator)
         return out + [(payload, dets)]
 
     def flush(self) -> list[tuple[object, Detections]]:
@@ -157,16 +202,16 @@ class SegmentInterpolator:
         p = self.params
         gray0, start = self._start
         span = len(self._held) + 1  # L
-        last_gray, last = (self._held[-1][1], self._held[-1][2]) if self._held else (gray0, start)
-        arrived = self.propagator.update(last_gray, gray, last)  # t0's boxes carried onto t1
+        last_gray = self._held[-1][1] if self._held else gray0
+        arrived = self._chain.step(last_gray, gray)  # t0's boxes carried onto t1
         pairs, only0, only1 = associate(arrived.xywh, dets.xywh, iou_threshold=p.interp_iou)
         # t1's unpaired boxes carried backward, frame by frame, onto the held frames.
         backward: list[Detections] = [Detections.empty()] * len(self._held)
         if len(only1):
-            cur, cur_gray = Detections(dets.xywh[only1], dets.scores[only1]), gray
+            chain, cur_gray = PointChain(gray, Detections(dets.xywh[only1], dets.scores[only1]),
+                                         propagator=self.propagator), gray
             for i in range(len(self._held) - 1, -1, -1):
-                cur = self.propagator.update(cur_gray, self._held[i][1], cur)
-                backward[i], cur_gray = cur, self._held[i][1]
+                backward[i], cur_gray = chain.step(cur_gray, self._held[i][1]), self._held[i][1]
         sure0 = start.scores[only0] >= p.interp_confident
         sure1 = dets.scores[only1] >= p.interp_confident
         out = []

@@ -20,7 +20,7 @@ from groupleader.motion import MotionDetector, box_motion
 from groupleader.params import AnalyzeParams, PipelineParams
 from groupleader.people import PeopleDetector
 from groupleader.pipeline import analyze, make_role_logic, run
-from groupleader.propagate import BoxPropagator, SegmentInterpolator, shift_and_scale
+from groupleader.propagate import BoxPropagator, PointChain, SegmentInterpolator, shift_and_scale
 from groupleader.roles.common import ActivenessFilter
 from groupleader.schedule import is_keyframe, prefetch
 from groupleader.types import LEADER, Detections, Frame
@@ -172,6 +172,22 @@ def _sliding(n, step=(2, 1)):
     """n grey frames of one texture moving ``step`` px per frame (frame t shifted by t * step)."""
     big = texture(3, (320, 440))
     return [big[40 - t * step[1]:280 - t * step[1], 60 - t * step[0]:380 - t * step[0]] for t in range(n)]
+
+
+def test_point_chain_follows_corners_found_once():
+    frames = _sliding(9, step=(2, 1))
+    dets = Detections(np.array([[100.0, 60.0, 40.0, 100.0], [220.0, 90.0, 30.0, 60.0]]), np.array([1.0, 2.0]))
+    chain = PointChain(frames[0], dets, propagator=BoxPropagator())
+    for t in range(1, 9):
+        moved = chain.step(frames[t - 1], frames[t])
+        # The shift is measured from frame 0's corners, so it does not drift: t * (2, 1) px.
+        np.testing.assert_allclose(moved.xywh, dets.xywh + [2 * t, t, 0, 0], atol=0.5)
+        np.testing.assert_array_equal(moved.scores, dets.scores)
+    # On a flat frame nothing can be followed: the box keeps its last shift.
+    flat = np.full_like(frames[0], 90)
+    stuck = chain.step(frames[8], flat).xywh
+    np.testing.assert_allclose(chain.step(flat, flat).xywh, stuck)
+    assert len(PointChain(flat, Detections.empty(), propagator=BoxPropagator()).step(flat, flat)) == 0
 
 
 def test_interpolate_blends_boxes_found_at_both_ends():
