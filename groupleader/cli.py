@@ -98,7 +98,7 @@ def build_params(roles: str | None, state: str | None, sets: tuple[str, ...], pa
               help="Override a parameter, e.g. --set hog.upscale=2 (see params.json for names).")
 @click.option("--params", "params_file", type=click.Path(dir_okay=False), help="Start from this params.json.")
 @click.option("--fast", is_flag=True,
-              help="HOG on every 6th frame, boxes interpolated between (about 5x faster, recall kept; "
+              help="HOG on every 6th frame, boxes interpolated between (about 4.7x faster, recall kept; "
                    "benchmarks/README.md 'Speed' gives what it costs).")
 @click.option("--no-video", is_flag=True, help="Skip rendering annotated.mp4.")
 @click.option("--mcap-out", type=click.Path(dir_okay=False), help="Also write results as Foxglove annotations.")

@@ -380,9 +380,9 @@ class SynthParams:
 #: ``groupleader analyze --fast`` (issue 8; benchmarks/README.md "Speed"): HOG on every 6th frame
 #: with the boxes between interpolated from both ends, and the heading flow on a ROI at most 128
 #: px tall. On the four labelled real sequences it finds more of the people than HOG on every
-#: frame (recall +4 points, precision -3: interpolation fills HOG's misses) at about 4x the
-#: speed; role accuracy moves within the spread a 0.7 % frame resize alone causes. Every 12th
-#: frame is about 8x, at precision -9. Explicit ``--set`` wins.
+#: frame (recall +4 points, precision -3: interpolation fills HOG's misses) at 4.7x the speed;
+#: role accuracy moves within the spread a 0.7 % frame resize alone causes. Every 12th frame is
+#: 7.4x, at precision -9. Explicit ``--set`` wins.
 FAST = {"pipeline.detect_every": 6, "pipeline.propagate": "interpolate", "heading.max_height": 128}
 
 
