@@ -210,13 +210,14 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
         # Calibrate on the opening frames before anything runs, so every frame uses one factor
         # and results stay independent of thread timing.
         opening = list(itertools.islice(frames, max(1, params.hog.auto_frames)))
+        images = [f.image for f in opening]
         with clock("hog"):
             if params.hog.auto_upscale:
-                factor = people.calibrate([f.image for f in opening])
+                factor = people.calibrate(images)
                 if resolved is not None:
                     resolved["hog.upscale"] = round(factor, 4)
             if params.hog.auto_levels:
-                level = people.calibrate_levels([f.image for f in opening])
+                level = people.calibrate_levels(images)
                 if resolved is not None:
                     resolved["hog.min_level"] = level
         frames = itertools.chain(opening, frames)

@@ -50,7 +50,7 @@ class BoxPropagator:
         self._lk = dict(winSize=(p.lk_window, p.lk_window), maxLevel=p.lk_levels,
                         criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
 
-    def _corners(self, gray: np.ndarray, box: np.ndarray) -> np.ndarray:
+    def corners(self, gray: np.ndarray, box: np.ndarray) -> np.ndarray:
         """(P, 2) float32 Shi-Tomasi corners inside ``box`` (x, y, w, h) of ``gray`` (H, W)."""
         h, w = gray.shape
         x0, y0 = int(max(0, np.floor(box[0]))), int(max(0, np.floor(box[1])))
@@ -63,6 +63,20 @@ class BoxPropagator:
             return np.zeros((0, 2), np.float32)
         return pts.reshape(-1, 2) + np.array([x0, y0], np.float32)
 
+    def follow(self, previous: np.ndarray, current: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``points`` (P, 2) float32 of grey ``previous`` followed onto ``current``:
+        ((P, 2) new positions, (P,) bool followed reliably)."""
+        old = points.reshape(-1, 1, 2)
+        # One LK call for every person's points: the pyramids are built once per frame.
+        new, status, _ = cv2.calcOpticalFlowPyrLK(previous, current, old, None, **self._lk)
+        good = status.ravel() == 1
+        if self.params.lk_fb_error > 0:
+            # Forward-backward check (Kalal et al. 2010): a point that does not come back is unreliable.
+            back, status_back, _ = cv2.calcOpticalFlowPyrLK(current, previous, new, None, **self._lk)
+            fb = np.linalg.norm(back.reshape(-1, 2) - points.reshape(-1, 2), axis=1)
+            good &= (status_back.ravel() == 1) & (fb <= self.params.lk_fb_error)
+        return new.reshape(-1, 2), good
+
     def update(self, previous: np.ndarray, current: np.ndarray, detections: Detections) -> Detections:
         """The boxes of ``detections`` (on grey frame ``previous``) moved onto ``current``.
 
@@ -73,20 +87,12 @@ class BoxPropagator:
         out = detections.xywh.copy()
         if len(out) == 0 or previous.shape != current.shape:
             return Detections(out, detections.scores.copy())
-        corners = [self._corners(previous, box) for box in out]
+        corners = [self.corners(previous, box) for box in out]
         counts = [len(c) for c in corners]
         if sum(counts) == 0:
             return Detections(out, detections.scores.copy())
-        old = np.concatenate(corners).reshape(-1, 1, 2)
-        # One LK call for every person's corners: the pyramids are built once per frame.
-        new, status, _ = cv2.calcOpticalFlowPyrLK(previous, current, old, None, **self._lk)
-        good = status.ravel() == 1
-        if self.params.lk_fb_error > 0:
-            # Forward-backward check (Kalal et al. 2010): a point that does not come back is unreliable.
-            back, status_back, _ = cv2.calcOpticalFlowPyrLK(current, previous, new, None, **self._lk)
-            fb = np.linalg.norm(back.reshape(-1, 2) - old.reshape(-1, 2), axis=1)
-            good &= (status_back.ravel() == 1) & (fb <= self.params.lk_fb_error)
-        old, new = old.reshape(-1, 2), new.reshape(-1, 2)
+        old = np.concatenate(corners).reshape(-1, 2)
+        new, good = self.follow(previous, current, old)
         start = 0
         lo, hi = self.params.lk_scale_range
         for k, n in enumerate(counts):
@@ -115,7 +121,7 @@ class PointChain:
 
     def __init__(self, gray: np.ndarray, dets: Detections, *, propagator: BoxPropagator):
         self._p = propagator
-        corners = [propagator._corners(gray, box) for box in dets.xywh]
+        corners = [propagator.corners(gray, box) for box in dets.xywh]
         self._owner = np.concatenate([np.full(len(c), k) for k, c in enumerate(corners)] or [np.zeros(0, int)])
         self._origin = np.concatenate(corners or [np.zeros((0, 2), np.float32)]).reshape(-1, 2).astype(np.float32)
         self._points = self._origin.copy()
@@ -128,14 +134,8 @@ class PointChain:
         p = self._p.params
         live = np.flatnonzero(self._alive)
         if len(live) and previous.shape == current.shape:
-            old = self._points[live].reshape(-1, 1, 2)
-            new, status, _ = cv2.calcOpticalFlowPyrLK(previous, current, old, None, **self._p._lk)
-            good = status.ravel() == 1
-            if p.lk_fb_error > 0:
-                back, status_back, _ = cv2.calcOpticalFlowPyrLK(current, previous, new, None, **self._p._lk)
-                fb = np.linalg.norm(back.reshape(-1, 2) - old.reshape(-1, 2), axis=1)
-                good &= (status_back.ravel() == 1) & (fb <= p.lk_fb_error)
-            self._points[live] = new.reshape(-1, 2)
+            new, good = self._p.follow(previous, current, self._points[live])
+            self._points[live] = new
             self._alive[live[~good]] = False
         for k in range(len(self._shift)):
             mine = self._alive & (self._owner == k)
