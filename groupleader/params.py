@@ -607,6 +607,10 @@ class RoleParams:
     #: predicted foot is within ``ours_stitch`` heights: one person split into two track ids.
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
+    #: A pair's frames before both have a velocity are not link evidence (ours: strangers
+    #: crossing near each other on a person's first frames were linked; benchmarks/README.md
+    #: "Role stability: evidence only once walking directions are known").
+    ours_wait_velocity: bool = True
 
 
 @dataclass(frozen=True)

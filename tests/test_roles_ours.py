@@ -181,3 +181,14 @@ def test_released_detections_keep_boxes_and_ids():
         assert f == g
         np.testing.assert_array_equal(dets.xywh, out.xywh)
         np.testing.assert_array_equal(dets.track_ids, out.track_ids)
+
+
+def test_strangers_crossing_before_their_velocities_are_known_are_not_linked():
+    # Two people walking towards each other meet within one body height on their first frames,
+    # before either has a velocity: that nearness is no evidence that they walk together.
+    people = {1: person(300, moves=((1, 40, 3.0),)), 2: person(340, moves=((1, 40, -3.0),))}
+    quick = RoleParams(mode="ours", ours_latency=0)
+    waited = roles_on(run(people, 40, params=quick), 10)
+    assert waited[1] == waited[2] == NON_MEMBER
+    counted = roles_on(run(people, 40, params=dataclasses.replace(quick, ours_wait_velocity=False)), 10)
+    assert counted[1] == counted[2] == MEMBER

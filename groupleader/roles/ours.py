@@ -143,7 +143,10 @@ class OurRoles:
             for b in range(a + 1, len(present)):
                 key = (present[a], present[b])
                 flag = self._linked_now(self.tracks[key[0]], self.tracks[key[1]])
-                self.pairs.setdefault(key, deque(maxlen=max(1, self.p.ours_cohesion_window))).append(flag)
+                if flag is None:  # no walking direction yet for one of them: no evidence either way
+                    flag = 0
+                else:
+                    self.pairs.setdefault(key, deque(maxlen=max(1, self.p.ours_cohesion_window))).append(flag)
                 self.together[key] = self.together.get(key, 0.0) + flag
                 self.tally[key] = self.tally.get(key, 0) + flag
                 if flag:
@@ -206,8 +209,9 @@ class OurRoles:
             return 0
         return int(float(np.hypot(*(b.foot - a.foot))) / (0.5 * (ha + hb)) <= self.p.ours_near)
 
-    def _linked_now(self, a: TrackEvidence, b: TrackEvidence) -> int:
-        """1 when the two are near and co-moving on this frame (both were just added)."""
+    def _linked_now(self, a: TrackEvidence, b: TrackEvidence) -> int | None:
+        """1 when the two are near and co-moving on this frame (both were just added); None
+        (no evidence) while a velocity is unknown, with ``ours_wait_velocity``."""
         ha, hb = a.height, b.height
         if max(ha, hb) > self.p.ours_height_ratio * min(ha, hb):
             return 0
@@ -217,7 +221,9 @@ class OurRoles:
         if dist > max(self.p.ours_near, self.p.ours_social):
             return 0
         if a.velocity is None or b.velocity is None:
-            return int(dist <= self.p.ours_near)
+            # Two strangers crossing are near for a few frames before either has a velocity;
+            # counting those frames as links made them a group for the next window.
+            return None if self.p.ours_wait_velocity else int(dist <= self.p.ours_near)
         if not a.moving() and not b.moving():
             return 1  # standing together: Hall's social distance
         va, vb = a.velocity / ha, b.velocity / hb
