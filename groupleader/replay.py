@@ -43,7 +43,8 @@ def run_meta(run_dir: Path) -> dict:
 
 def source_of(run_dir: Path, meta: dict, source: str | Path | None = None) -> tuple[Path, str | None]:
     """The source path and MCAP topic of a run: ``source`` when given, else the one params.json
-    names, as written or relative to the run folder's parent (a run moved with its video)."""
+    names, as written, as resolved when analysed, or relative to the run folder's parent (a run
+    moved with its video)."""
     named = meta.get("source")
     topic = named.get("topic") if isinstance(named, dict) else None
     if source is not None:
@@ -51,7 +52,8 @@ def source_of(run_dir: Path, meta: dict, source: str | Path | None = None) -> tu
     path = named.get("path") if isinstance(named, dict) else named
     if not path:
         raise InputError(run_dir, "params.json names no source; give --source")
-    for candidate in (Path(path), Path(run_dir).parent / path):
+    resolved = named.get("resolved") if isinstance(named, dict) else None
+    for candidate in (Path(path), *([Path(resolved)] if resolved else []), Path(run_dir).parent / path):
         if candidate.exists():
             return candidate, topic
     raise InputError(path, f"source of {run_dir} not found; give --source")

@@ -78,7 +78,9 @@ class Source:
         return max(0, last - self.start + 1)
 
     def describe(self) -> dict:
-        out = {"path": str(self.path), "kind": self.kind, "fps": self.fps,
+        # "resolved": the absolute path too, so `render` finds the frames of a run analysed from
+        # another working directory (the path as given is relative to that directory).
+        out = {"path": str(self.path), "resolved": str(self.path.resolve()), "kind": self.kind, "fps": self.fps,
                "total_frames": self.total_frames, "start": self.start, "end": self.end,
                "topic": self.topic, "fps_source": self.fps_source}
         if self.fps_source == "assumed":

@@ -174,3 +174,20 @@ def test_render_replays_groups_and_the_new_leader_rows(tmp_path):
     assert one.leader.source == "detection" and one.leader.track_id == 1 and one.leader.box == (10, 20, 40, 100)
     assert two.leader.source == "lost" and two.leader.box is None and two.leader.lost
     assert three.leader.source == "none" and four.leader is None
+
+
+def test_render_finds_a_relative_source_from_another_directory(tmp_path, monkeypatch):
+    from groupleader.replay import frame_results
+    from groupleader.sources import open_source
+
+    run = make_run(tmp_path)
+    monkeypatch.chdir(tmp_path / "seq")
+    described = open_source("img1").describe()  # analysed from seq/: the path as given is relative
+    assert described["path"] == "img1"
+    meta = json.loads((run / "params.json").read_text())
+    (run / "params.json").write_text(json.dumps({**meta, "source": described}))
+    monkeypatch.chdir(tmp_path)  # rendered from elsewhere: "img1" does not exist here
+    assert int(frame_results(run, [3])[0].frame.image[0, 0, 0]) == 60
+    (run / "params.json").write_text(json.dumps({**meta, "source": {**described, "resolved": ""}}))
+    with pytest.raises(Exception, match="not found"):
+        frame_results(run, [3])
