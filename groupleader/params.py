@@ -611,6 +611,12 @@ class RoleParams:
     #: crossing near each other on a person's first frames were linked; benchmarks/README.md
     #: "Role stability: evidence only once walking directions are known").
     ours_wait_velocity: bool = True
+    #: Front-most is judged only on frames where at least this share of the group is in view
+    #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
+    #: by the detector says nothing about who leads; counting those frames made the second of
+    #: a pair the leader, back to the frames where the first still walked ahead of him
+    #: (benchmarks/README.md "Role stability: evidence only once walking directions are known").
+    ours_front_quorum: float = 0.67
 
 
 @dataclass(frozen=True)

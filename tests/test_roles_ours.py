@@ -192,3 +192,18 @@ def test_strangers_crossing_before_their_velocities_are_known_are_not_linked():
     assert waited[1] == waited[2] == NON_MEMBER
     counted = roles_on(run(people, 40, params=dataclasses.replace(quick, ours_wait_velocity=False)), 10)
     assert counted[1] == counted[2] == MEMBER
+
+
+def test_walking_ahead_of_a_trailer_after_the_partner_left_does_not_make_a_leader():
+    # A pair abreast (no leader) with one person 0.6 heights behind; on frame 60 one of the pair
+    # leaves the view. The other then walks in front of the trailer, but with only 2 of the 3 in
+    # view that is not judged, so he does not become the leader of the frames when the pair
+    # still walked abreast (a short clip: every frame is decided at its end).
+    walk = ((1, 220, 2.0),)
+    people = {1: person(400, 440, moves=walk), 2: person(400, 470, moves=walk), 3: person(280, 455, moves=walk)}
+    absent = {(f, 1) for f in range(60, 221)}
+    late = RoleParams(mode="ours", ours_latency=250)
+    quorum = roles_on(run(people, 220, absent=absent, params=late), 40)
+    assert quorum[2] == MEMBER and quorum[3] == MEMBER
+    anyone = roles_on(run(people, 220, absent=absent, params=dataclasses.replace(late, ours_front_quorum=0.0)), 40)
+    assert anyone[2] == LEADER
