@@ -343,8 +343,9 @@ def synthetic_speed(tracker, *, people: int = 10, frames: int = 500, seed: int =
     return frames / spent, frames / spent_cpu
 
 
-def table(rows: list[tuple[str, object, float]], sequences_: list[str]) -> str:
-    """Markdown: one block per sequence and overall; each tracker a row."""
+def table(rows: list[tuple[str, object, float]], sequences_: list[str], recorded: list[str] = ()) -> str:
+    """Markdown: one block per sequence and overall; each tracker a row (``recorded``: trackers
+    shown with their RECORDED figures)."""
     lines = []
     for name in sequences_ + ["HELD-OUT", "OVERALL"]:
         tuned = " (tuned on)" if name in TUNED_ON else ""
@@ -356,14 +357,54 @@ def table(rows: list[tuple[str, object, float]], sequences_: list[str]) -> str:
             r = df.loc[name]
             lines.append(f"| {tname} | {100 * r['mota']:.1f} | {100 * r['idf1']:.1f} | {int(r['num_switches'])} | "
                          f"{int(r['num_fragmentations'])} | {int(r['num_false_positives'])} | {int(r['num_misses'])} |")
+        for tname in recorded:
+            mota, idf1, sw, frag, fp, miss = RECORDED[tname][name]
+            lines.append(f"| {tname}, recorded | {mota:.1f} | {idf1:.1f} | {sw} | {frag} | {fp} | {miss} |")
         lines.append("")
     return "\n".join(lines)
 
 
+def installed(tracker) -> bool:
+    """bytetracker and norfair are benchmark-only extras: absent, they are not run."""
+    module = {ByteTrackPyPI: "bytetracker", Norfair: "norfair"}.get(type(tracker))
+    if module is None:
+        return True
+    import importlib.util
+
+    return importlib.util.find_spec(module) is not None
+
+
 def all_trackers(tuned: dict | None = None) -> list:
     tuned = tuned or {}
-    return [Paper(), Ours(tuned.get("ours", TrackingParams())),
-            ByteTrackPyPI(**tuned.get("bytetracker", {})), Norfair(**tuned.get("norfair", {}))]
+    trackers = [Paper(), Ours(tuned.get("ours", TrackingParams())),
+                ByteTrackPyPI(**tuned.get("bytetracker", {})), Norfair(**tuned.get("norfair", {}))]
+    return [t for t in trackers if installed(t)]
+
+
+#: Figures of the trackers not installed here, as last measured by this benchmark on the same
+#: default HOG detections (``RECORDED_BOXES`` boxes): per sequence MOTA, IDF1, ID switches,
+#: fragmentations, FP, misses; then the sweep's IDF1 overall, IDF1 held out, MOTA overall (mean,
+#: min, max, in %) and ID switches overall (mean, min, max).
+RECORDED_BOXES = 2987
+RECORDED = {
+    ByteTrackPyPI.name: {
+        "pets09-s3mf1": (76.0, 86.6, 1, 21, 14, 134), "tud-campus": (25.3, 38.8, 0, 16, 7, 261),
+        "tud-stadtmitte": (57.1, 60.8, 6, 32, 45, 445), "pets09-s2l1": (68.5, 66.1, 12, 69, 79, 445),
+        "HELD-OUT": (63.9, 64.0, 18, 101, 124, 890), "OVERALL": (62.2, 66.1, 19, 138, 145, 1285),
+        "sweep": ((64.6, 61.7, 66.3), (62.5, 59.1, 64.6), (60.8, 58.3, 62.5), (21, 13, 28)),
+    },
+    Norfair.name: {
+        "pets09-s3mf1": (77.4, 87.8, 0, 10, 24, 116), "tud-campus": (39.3, 55.3, 4, 8, 21, 193),
+        "tud-stadtmitte": (57.6, 65.2, 9, 18, 61, 420), "pets09-s2l1": (69.1, 59.6, 15, 29, 165, 345),
+        "HELD-OUT": (64.5, 61.7, 24, 47, 226, 765), "OVERALL": (64.2, 65.6, 28, 65, 271, 1074),
+        "sweep": ((61.5, 58.8, 65.6), (58.3, 54.6, 61.7), (62.9, 61.1, 64.2), (32, 27, 35)),
+    },
+}
+
+
+def recorded_missing() -> list[str]:
+    """Names of the trackers with recorded figures that are not installed here."""
+    return [t.name for t in (ByteTrackPyPI(), Norfair()) if not installed(t)]
 
 
 #: Competitors' settings, tuned on TUNED_ON like ours (``--tune``); defaults are their READMEs'.
@@ -401,7 +442,13 @@ def main(argv: list[str] | None = None) -> int:
         print(tracker.name, f"{ups:.0f} updates/s", flush=True)
     text = (f"Detections: HOG at the default parameters (hog.upscale {HOGParams().upscale}), "
             f"{sum(len(v) for d in data for v in d.dets.values())} boxes on {sum(len(d.dets) for d in data)} frames.\n\n")
-    text += table(rows, [d.name for d in data])
+    boxes = sum(len(v) for d in data for v in d.dets.values())
+    # Recorded figures hold only for the detections they were measured on.
+    recorded = recorded_missing() if boxes == RECORDED_BOXES else []
+    if recorded:
+        text += (f"Not installed here, so shown as last recorded on these same {boxes} detections: "
+                 f"{', '.join(recorded)}.\n\n")
+    text += table(rows, [d.name for d in data], recorded)
     if args.upscales:
         sweep: dict[str, list] = {r[0]: [] for r in rows}
         for up in args.upscales:
@@ -411,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
                 df, _ = evaluate(tracker, sub)
                 sweep[tracker.name].append(df)
             print(f"upscale {up} done", flush=True)
-        text += "\n" + sweep_table(sweep, args.upscales) + "\n"
+        text += "\n" + sweep_table(sweep, args.upscales, recorded) + "\n"
     paper_ups = rows[0][2]
     speed = ["| tracker | real sequences: updates/s (wall) | x paper | per CPU second | x paper | "
              "10 people, synthetic: updates/s (wall) | x paper | per CPU second | x paper |",
@@ -428,7 +475,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def sweep_table(sweep: dict[str, list], upscales: list[float]) -> str:
+def sweep_table(sweep: dict[str, list], upscales: list[float], recorded: list[str] = ()) -> str:
     """Markdown: each tracker's overall and held-out IDF1, MOTA and ID switches over the
     hog.upscale sweep as mean / min / max."""
     ups = ", ".join(f"{u:g}" for u in upscales)
@@ -444,6 +491,10 @@ def sweep_table(sweep: dict[str, list], upscales: list[float]) -> str:
         lines.append(f"| {name} | {mmm([d.loc['OVERALL', 'idf1'] for d in dfs])} | "
                      f"{mmm([d.loc['HELD-OUT', 'idf1'] for d in dfs])} | {mmm([d.loc['OVERALL', 'mota'] for d in dfs])} | "
                      f"{mmm([d.loc['OVERALL', 'num_switches'] for d in dfs], pct=False)} |")
+    for name in recorded:
+        cells = [" / ".join(f"{x:.1f}" for x in v) for v in RECORDED[name]["sweep"][:3]]
+        cells.append(" / ".join(f"{x:.0f}" for x in RECORDED[name]["sweep"][3]))
+        lines.append(f"| {name}, recorded | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -452,9 +503,11 @@ def _write_readme(path: Path, body: str) -> None:
 
     machine = f"{os.cpu_count()} CPUs (nproc), {platform.processor() or platform.machine()}; Python {platform.python_version()}, OpenCV {cv2.__version__}"
     section = ("## Person tracker\n\n" + (__doc__.split("\n\n")[1].replace("\n", " ")) + "\n\n"
-               "Command: `PYTHONPATH=. nice python benchmarks/identity.py --stability-cache /tmp/identity/stab/hog "
-               "--readme benchmarks/README.md` (the stability cache only saves HOG time)  \n"
-               f"Machine: {machine}  \nTuned on: {', '.join(TUNED_ON)}; the other two were not used for tuning.\n\n" + body)
+               "Command: `PYTHONPATH=. nice python benchmarks/identity.py --stability-cache /tmp/stable/hog "
+               "--cache /tmp/identity/cache --readme benchmarks/README.md` (the stability cache only saves HOG time)  \n"
+               f"Machine: {machine}  \nTuned on: {', '.join(TUNED_ON)}; no parameter value was chosen on the other "
+               "two (they were read to find where identities switch, so hog.upscale 1.51 and 1.52 are the "
+               "points no choice looked at).\n\n" + body)
     text = path.read_text()
     pattern = re.compile(r"## Person tracker\n.*?(?=\n## |\Z)", re.S)
     text = pattern.sub(lambda m: section, text) if pattern.search(text) else text.rstrip() + "\n\n" + section

@@ -410,6 +410,17 @@ class TrackingParams:
     #: Mahalanobis gate on the (cx, cy, aspect, h) innovation: the 0.95 quantile of chi-square
     #: with 4 degrees of freedom (Deep SORT's chi2inv95[4]).
     gate: float = 9.4877
+    #: The gate's measurement noise on the height, as a multiple of ``std_position`` (ours).
+    gate_height_noise: float = 1.0
+    #: Observation-centric recovery (Cao et al. 2023, "Observation-centric SORT: rethinking SORT
+    #: for robust multi-object tracking", OC-SORT: IoU 0.3): a person left unmatched is matched
+    #: to a remaining box overlapping the box they were last seen with by at least this IoU.
+    #: 1.0 = off.
+    recover_iou: float = 1.0
+    #: No track is started from a box overlapping a box matched this frame, the prediction of a
+    #: person lost at most ``max_lost`` frames, or a box starting a track this frame, by more
+    #: than this IoU (ours): HOG often finds one body twice. 1.0 = off.
+    birth_iou: float = 1.0
     #: Assignment cost = (1 - IoU) + centre_weight * centre distance / box height
     #: + appearance_weight * Bhattacharyya distance; pairs costing more than ``max_cost`` are not
     #: matched. ByteTrack matches on 1 - IoU below 0.8 (match_thresh); the centre term (ours)

@@ -221,7 +221,13 @@ class PersonTracker:
             predicted = to_xywh(mean[:, :4])
             iou = iou_matrix(predicted, boxes)
             innov = z[None, :, :] - mean[:, None, :4]
-            maha = np.einsum("tni,tij,tnj->tn", innov, np.linalg.inv(s), innov)
+            gate_s = s
+            if p.gate_height_noise != 1.0:
+                # HOG's box of one person jumps by 20-30 % in height between frames (a partial
+                # body found at another pyramid level): the gate allows more height noise.
+                gate_s = s.copy()
+                gate_s[:, 3, 3] += (p.gate_height_noise ** 2 - 1.0) * (p.std_position * mean[:, 3]) ** 2
+            maha = np.einsum("tni,tij,tnj->tn", innov, np.linalg.inv(gate_s), innov)
             inside = maha <= p.gate
             dist = np.linalg.norm(innov[:, :, :2], axis=2)
             height = np.maximum(mean[:, 3][:, None], z[None, :, 3])
@@ -257,6 +263,18 @@ class PersonTracker:
                 sub = iou[np.ix_(rows, free)]
                 ok = inside[np.ix_(rows, free)] & (sub >= p.tentative_iou)
                 match(rows, free, np.where(ok, 1.0 - sub, _INF), 1.0 - p.tentative_iou)
+            # 3b. Observation-centric recovery (OC-SORT): people still unmatched against the boxes
+            # left, by the IoU of the box they were last seen with, since a velocity estimated
+            # before an occlusion carries the prediction past where they stopped or turned.
+            if p.recover_iou < 1.0:
+                free = np.array([j for j in high if j not in assigned], dtype=int)
+                taken = set(assigned.values())
+                rows = np.array([i for i in range(len(tracks)) if i not in taken and state[i] != TENTATIVE
+                                 and seen[i] <= p.max_lost + steps], dtype=int)
+                if len(rows) and len(free):
+                    last = np.stack([tracks[i].last_box for i in rows])
+                    sub = iou_matrix(last, boxes[free])
+                    match(rows, free, np.where(sub >= p.recover_iou, 1.0 - sub, _INF), 1.0 - p.recover_iou)
             # 4. Re-identification: people lost beyond the motion model's reach, by appearance.
             free = np.array([j for j in high if j not in assigned], dtype=int)
             taken = set(assigned.values())
@@ -297,10 +315,17 @@ class PersonTracker:
                 track.state = LOST
         # Tentative tracks must be seen on consecutive frames (SORT, ByteTrack).
         self.tracks = [t for t in tracks if t.state != TENTATIVE or t.last_frame == frame_index]
-        # 5. New tentative tracks from the confident boxes no one took.
+        # 5. New tentative tracks from the confident boxes no one took, unless the box lies on a
+        # person already tracked (a second HOG box on one body would become their double).
+        check = p.birth_iou < 1.0 and n > 0
+        blocked, among = self._birth_blocked(boxes, assigned, frame_index) if check else (None, None)
+        born: list[int] = []
         for j in range(n):
             if j in assigned or scores[j] < max(p.new_score, p.high_score, p.low_score):
                 continue
+            if check and (blocked[j] or among[j, born].any()):
+                continue
+            born.append(j)
             mean_j, cov_j = self._initiate(z[j])
             track = PersonTrack(self._next_key, mean_j, cov_j, frame_index, frame_index, last_box=boxes[j].copy())
             self._next_key += 1
@@ -317,6 +342,19 @@ class PersonTracker:
         out = detections[shown]
         out.track_ids = np.array([out_ids[j] for j in shown], dtype=int)
         return out
+
+    def _birth_blocked(self, boxes: np.ndarray, assigned: dict[int, int], frame_index: int):
+        """((N,) bool, (N, N) bool): box j overlaps, by more than ``birth_iou`` IoU, a box matched
+        this frame or the prediction of a person lost at most ``max_lost`` frames; box j overlaps
+        box k so."""
+        p = self.params
+        others = [boxes[j] for j in assigned]
+        others += [t.box for t in self.tracks if t.state != TENTATIVE and t.last_frame < frame_index
+                   and frame_index - t.last_frame <= p.max_lost]
+        blocked = np.zeros(len(boxes), bool)
+        if others:
+            blocked = (iou_matrix(boxes, np.array(others, dtype=float)) > p.birth_iou).any(axis=1)
+        return blocked, iou_matrix(boxes, boxes) > p.birth_iou
 
     def _appearance(self, tracks: list[PersonTrack], features: np.ndarray) -> np.ndarray:
         """(T, N) Bhattacharyya distances; 0 (no opinion) where a track has no memory yet or a

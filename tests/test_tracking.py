@@ -240,3 +240,48 @@ def test_kalman_prediction_covariance_hand_computed():
     assert cov[0, 0, 0] == pytest.approx(164.0625)
     assert cov[0, 0, 4] == pytest.approx(39.0625)  # cov(x, vx) = var(vx) after one step
     np.testing.assert_allclose(mean[0, :4], [50.0, 80.0, 0.4, 100.0])
+
+
+def test_second_box_on_a_tracked_person_starts_no_track():
+    # HOG often finds one person twice (whole body and a shorter box at another pyramid level):
+    # IoU of (100, 100, 40, 120) and (100, 130, 40, 90) = 3600 / 4800 = 0.75.
+    def run(birth_iou):
+        tracker = PersonTracker(params=TrackingParams(n_init=2, birth_iou=birth_iou))
+        ids = set()
+        for t in range(10):
+            body = (100 + 3 * t, 100, 40, 120)
+            part = (100 + 3 * t, 130, 40, 90)
+            out = tracker.update(Detections(np.array([body, part], float), np.array([2.0, 1.5])), t + 1)
+            ids |= set(out.track_ids.tolist())
+        return ids
+
+    assert run(0.5) == {1}
+    assert run(1.0) == {1, 2}  # without the check the second box becomes a second person
+
+
+def test_a_person_apart_from_the_tracked_one_still_starts_a_track():
+    # IoU of (100, 100, 40, 120) and (130, 100, 40, 120) = 1200 / 8400 = 0.14, under 0.5.
+    tracker = PersonTracker(params=TrackingParams(n_init=2, birth_iou=0.5))
+    for t in range(5):
+        out = tracker.update(Detections(np.array([(100, 100, 40, 120), (130, 100, 40, 120)], float),
+                                        np.array([2.0, 2.0])), t + 1)
+    assert sorted(out.track_ids.tolist()) == [1, 2]
+
+
+def stop_while_hidden(recover_iou):
+    """A person walks right at 10 px/frame for 10 frames, is missed 8 frames while stopping,
+    and is found where they were last seen: the velocity carries the prediction 90 px on
+    (IoU 0, centre 0.75 heights away: cost 1 + 0.5 * 0.75 > max_cost 1.2). No image, so no
+    re-identification by appearance. Returns the ids before and after."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1, max_lost=30, recover_iou=recover_iou))
+    for t in range(10):
+        before = tracker.update(Detections(np.array([(100 + 10 * t, 100, 40, 120)], float), np.ones(1)), t + 1)
+    for t in range(10, 18):
+        tracker.update(Detections.empty(), t + 1)
+    after = tracker.update(Detections(np.array([(191, 100, 40, 120)], float), np.ones(1)), 19)
+    return before.track_ids.tolist(), after.track_ids.tolist()
+
+
+def test_person_stopping_while_hidden_is_recovered_from_the_last_box():
+    assert stop_while_hidden(0.5) == ([1], [1])
+    assert stop_while_hidden(1.0) == ([1], [2])  # without it: a new person
