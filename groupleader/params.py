@@ -410,25 +410,34 @@ class TrackingParams:
     #: Mahalanobis gate on the (cx, cy, aspect, h) innovation: the 0.95 quantile of chi-square
     #: with 4 degrees of freedom (Deep SORT's chi2inv95[4]).
     gate: float = 9.4877
-    #: The gate's measurement noise on the height, as a multiple of ``std_position`` (ours).
-    gate_height_noise: float = 1.0
+    #: The gate's measurement noise on the height, as a multiple of ``std_position`` (ours):
+    #: HOG's box of one person jumps by 20-30 % in height between frames (a partial body found at
+    #: another pyramid level), and a box gated out of its person's track started a double of
+    #: them. 2: IDF1 on the tuning sequences unchanged (74.0 over hog.upscale 1.48-1.50), 2.4
+    #: fewer switches on the two others (measured in benchmarks/README.md section "Person tracker: where identities switched").
+    gate_height_noise: float = 2.0
     #: Observation-centric recovery (Cao et al. 2023, "Observation-centric SORT: rethinking SORT
     #: for robust multi-object tracking", OC-SORT: IoU 0.3): a person left unmatched is matched
-    #: to a remaining box overlapping the box they were last seen with by at least this IoU.
-    #: 1.0 = off.
-    recover_iou: float = 1.0
+    #: to a remaining box overlapping the box they were last seen with by at least this IoU, as
+    #: the velocity estimated before an occlusion carries the prediction past where they stopped.
+    #: 1.0 = off. 0.5: tuning sequences unchanged, 0.3 and 0.4 no better (ours: measured in
+    #: benchmarks/README.md section "Person tracker: where identities switched").
+    recover_iou: float = 0.5
     #: No track is started from a box overlapping a box matched this frame, the prediction of a
     #: person lost at most ``max_lost`` frames, or a box starting a track this frame, by more
-    #: than this IoU (ours): HOG often finds one body twice. 1.0 = off.
+    #: than this IoU (ours): HOG often finds one body twice. 1.0 = off: at 0.5 it removed 2-7
+    #: switches a sequence alone, but none left by ``gate_height_noise`` and ``recover_iou``
+    #: (measured in benchmarks/README.md section "Person tracker: where identities switched").
     birth_iou: float = 1.0
     #: Assignment cost = (1 - IoU) + centre_weight * centre distance / box height
     #: + appearance_weight * Bhattacharyya distance; pairs costing more than ``max_cost`` are not
     #: matched. ByteTrack matches on 1 - IoU below 0.8 (match_thresh); the centre term (ours)
     #: still ranks pairs whose boxes no longer overlap, e.g. after a few missed frames.
     centre_weight: float = 0.5
-    #: 0: appearance only re-identifies (step 4 below). In the cost it changed IDF1 by 0.1-0.4
-    #: points at weights 0.5 (and lost 7 at 1.0) on the tuning sequences, at 10 histograms a frame.
-    appearance_weight: float = 0.0
+    #: 0: appearance only re-identifies. 0.3 (ours): on the tuning sequences over hog.upscale
+    #: 1.48-1.50, 1.7 fewer switches and +0.5 IDF1 (0.2 and 0.4-0.5 no better; before the
+    #: duplicate-track fixes 0.5 changed IDF1 by under half a point), measured in benchmarks/README.md section "Person tracker: where identities switched".
+    appearance_weight: float = 0.3
     max_cost: float = 1.2
     #: IoU a low-score box needs with a confirmed track (ByteTrack's second association: 0.5).
     low_iou: float = 0.5

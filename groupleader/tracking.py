@@ -246,7 +246,7 @@ class PersonTracker:
             if len(rows) and len(high):
                 cost = motion[np.ix_(rows, high)]
                 if features is not None and p.appearance_weight > 0:
-                    cost = cost + p.appearance_weight * self._appearance([tracks[i] for i in rows], features.get(high))
+                    cost = self._with_appearance(cost, [tracks[i] for i in rows], features, high)
                 match(rows, high, cost, p.max_cost)
             taken = set(assigned.values())
             # 2. ByteTrack's second association: people matched on the previous frame, still
@@ -317,15 +317,15 @@ class PersonTracker:
         self.tracks = [t for t in tracks if t.state != TENTATIVE or t.last_frame == frame_index]
         # 5. New tentative tracks from the confident boxes no one took, unless the box lies on a
         # person already tracked (a second HOG box on one body would become their double).
-        check = p.birth_iou < 1.0 and n > 0
-        blocked, among = self._birth_blocked(boxes, assigned, frame_index) if check else (None, None)
-        born: list[int] = []
-        for j in range(n):
-            if j in assigned or scores[j] < max(p.new_score, p.high_score, p.low_score):
+        floor = max(p.new_score, p.high_score, p.low_score)
+        candidates = [j for j in range(n) if j not in assigned and scores[j] >= floor]
+        if p.birth_iou < 1.0 and candidates:
+            blocked, among = self._birth_blocked(boxes, candidates, assigned, frame_index)
+        kept: list[int] = []  # positions in ``candidates`` of the boxes that started a track
+        for k, j in enumerate(candidates):
+            if p.birth_iou < 1.0 and (blocked[k] or among[k, kept].any()):
                 continue
-            if check and (blocked[j] or among[j, born].any()):
-                continue
-            born.append(j)
+            kept.append(k)
             mean_j, cov_j = self._initiate(z[j])
             track = PersonTrack(self._next_key, mean_j, cov_j, frame_index, frame_index, last_box=boxes[j].copy())
             self._next_key += 1
@@ -343,18 +343,39 @@ class PersonTracker:
         out.track_ids = np.array([out_ids[j] for j in shown], dtype=int)
         return out
 
-    def _birth_blocked(self, boxes: np.ndarray, assigned: dict[int, int], frame_index: int):
-        """((N,) bool, (N, N) bool): box j overlaps, by more than ``birth_iou`` IoU, a box matched
-        this frame or the prediction of a person lost at most ``max_lost`` frames; box j overlaps
-        box k so."""
+    def _birth_blocked(self, boxes: np.ndarray, candidates: list[int], assigned: dict[int, int], frame_index: int):
+        """((C,) bool, (C, C) bool) for the boxes ``candidates``: each overlaps, by more than
+        ``birth_iou`` IoU, a box matched this frame or the prediction of a person lost at most
+        ``max_lost`` frames; each overlaps another candidate so."""
         p = self.params
+        mine = boxes[candidates]
         others = [boxes[j] for j in assigned]
         others += [t.box for t in self.tracks if t.state != TENTATIVE and t.last_frame < frame_index
                    and frame_index - t.last_frame <= p.max_lost]
-        blocked = np.zeros(len(boxes), bool)
+        blocked = np.zeros(len(mine), bool)
         if others:
-            blocked = (iou_matrix(boxes, np.array(others, dtype=float)) > p.birth_iou).any(axis=1)
-        return blocked, iou_matrix(boxes, boxes) > p.birth_iou
+            blocked = (iou_matrix(mine, np.array(others, dtype=float)) > p.birth_iou).any(axis=1)
+        return blocked, iou_matrix(mine, mine) > p.birth_iou
+
+    def _with_appearance(self, cost: np.ndarray, tracks: list[PersonTrack], features: _LazyFeatures,
+                         dets: np.ndarray) -> np.ndarray:
+        """``cost`` (T, N) plus ``appearance_weight`` times the appearance distance (at most 1).
+
+        The assignment is the same as with the distance on every pair, but the histograms of the
+        boxes whose match it cannot change (most of them, most frames) are never computed: a pair
+        that is alone in reach of each other (no rival person, no rival box) stays matched
+        whatever its appearance unless that lifts it over ``max_cost``."""
+        p = self.params
+        ok = cost <= p.max_cost
+        rival = (ok.sum(1) > 1)[:, None] | (ok.sum(0) > 1)[None, :]
+        contested = ok & (rival | (cost > p.max_cost - p.appearance_weight))
+        cols = np.flatnonzero(contested.any(axis=0))
+        if not len(cols):
+            return cost
+        out = cost.copy()
+        extra = p.appearance_weight * self._appearance(tracks, features.get(dets[cols]))
+        out[:, cols] += np.where(contested[:, cols], extra, 0.0)
+        return out
 
     def _appearance(self, tracks: list[PersonTrack], features: np.ndarray) -> np.ndarray:
         """(T, N) Bhattacharyya distances; 0 (no opinion) where a track has no memory yet or a

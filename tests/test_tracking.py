@@ -5,7 +5,7 @@ import pytest
 
 from groupleader.matching import Matcher
 from groupleader.params import MatchingParams, RoleParams, TrackingParams
-from groupleader.tracking import CONFIRMED, PersonTracker, bhattacharyya, make_tracker, torso_histograms
+from groupleader.tracking import CONFIRMED, PersonTrack, PersonTracker, bhattacharyya, make_tracker, torso_histograms
 from groupleader.types import Detections
 
 W, H = 640, 360
@@ -285,3 +285,47 @@ def stop_while_hidden(recover_iou):
 def test_person_stopping_while_hidden_is_recovered_from_the_last_box():
     assert stop_while_hidden(0.5) == ([1], [1])
     assert stop_while_hidden(1.0) == ([1], [2])  # without it: a new person
+
+
+def test_a_shorter_box_on_the_same_person_stays_in_the_gate():
+    # 10 frames at height 120, then HOG's shorter box (height 80, the predicted centre (140, 160)
+    # and aspect): squared Mahalanobis distance 14.6 with the gate's height noise at 120 / 20 =
+    # 6 px, over the gate of 9.49; 7.3 with it doubled.
+    def after(noise):
+        tracker = PersonTracker(params=TrackingParams(n_init=1, gate_height_noise=noise, recover_iou=1.0))
+        for t in range(10):
+            tracker.update(Detections(np.array([(100 + 2 * t, 100, 40, 120)], float), np.ones(1)), t + 1)
+        out = tracker.update(Detections(np.array([(140 - 40 / 3, 120, 80 / 3, 80)], float), np.ones(1)), 11)
+        return out.track_ids.tolist()
+
+    assert after(2.0) == [1]
+    assert after(1.0) == [2]  # gated out: a second person
+
+
+class _Fixed:
+    """Stands in for a frame's lazily computed histograms."""
+
+    def __init__(self, features):
+        self.features, self.asked = features, set()
+
+    def get(self, index):
+        self.asked |= {int(j) for j in index}
+        return self.features[np.asarray(index, int)]
+
+
+def test_appearance_on_disputed_pairs_only_assigns_as_on_every_pair():
+    rng = np.random.default_rng(5)
+    p = TrackingParams(appearance_weight=0.3)
+    tracker = PersonTracker(params=p)
+    asked_fewer = 0
+    for _ in range(200):
+        t, n = rng.integers(1, 6, size=2)
+        cost = np.where(rng.random((t, n)) < 0.4, rng.uniform(0, 1.2, (t, n)), 1e9)
+        tracks = [PersonTrack(i, np.zeros(8), np.eye(8), 0, 0, feature=rng.dirichlet(np.ones(4))) for i in range(t)]
+        features = _Fixed(rng.dirichlet(np.ones(4), size=n))
+        dets = np.arange(n)
+        full = cost + p.appearance_weight * bhattacharyya(np.stack([k.feature for k in tracks]), features.features)
+        lazy = tracker._with_appearance(cost, tracks, features, dets)
+        assert tracker._assign(lazy, p.max_cost) == tracker._assign(full, p.max_cost)
+        asked_fewer += len(features.asked) < n
+    assert asked_fewer > 50  # and it did skip histograms
