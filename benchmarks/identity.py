@@ -312,6 +312,47 @@ def evaluate(tracker, data: list[Data]):
     return df, calls / max(spent, 1e-9)
 
 
+#: Kinds of ID switch (:func:`switch_kinds`), in the order the tables show them.
+SWITCH_KINDS = ("new id after a gap", "id of another person", "back to its own earlier id (a double)")
+
+
+def switch_kinds(data: Data, result: dict[int, tuple[np.ndarray, np.ndarray]]) -> list[dict]:
+    """Every ID switch of ``result`` on ``data``: frame, ground-truth id, frames since that
+    person was last matched (gap), and its kind: the id it switched to was never on a labelled
+    person before (the person came back as someone new), was last on another labelled person
+    (an id taken over: a crossing, or a merged box after an occlusion), or was this person's
+    own earlier id (two tracks on one person, taking the boxes in turn)."""
+    events = accumulate(data, result).mot_events
+    frames = events.index.get_level_values(0)
+    out = []
+    for (frame, _), row in events[events.Type == "SWITCH"].iterrows():
+        before = events[(events.OId == row.OId) & (frames < frame) & events.HId.notna()]
+        gap = int(frame - before.index.get_level_values(0)[-1])
+        held = events[(events.HId == row.HId) & (frames < frame) & events.OId.notna()]
+        kind = (SWITCH_KINDS[0] if held.empty else SWITCH_KINDS[2] if held.OId.iloc[-1] == row.OId
+                else SWITCH_KINDS[1])
+        out.append({"frame": int(frame), "gt": int(row.OId), "gap": gap, "kind": kind})
+    return out
+
+
+def switches_table(tracker, upscales: list[float], cache: Path, stability_cache: Path | None) -> str:
+    """Markdown: ``tracker``'s ID switches by kind, per sequence, summed over ``upscales``."""
+    counts: dict[str, dict[str, int]] = {}
+    for up in upscales:
+        hog = HOGParams() if up == HOGParams().upscale else dataclasses.replace(HOGParams(), upscale=up)
+        for seq in sequences():
+            d = Data(seq, cache, hog, stability_cache=stability_cache)
+            row = counts.setdefault(d.name, dict.fromkeys(SWITCH_KINDS, 0))
+            for s in switch_kinds(d, run_tracker(tracker, d)[0]):
+                row[s["kind"]] += 1
+    ups = ", ".join(f"{u:g}" for u in upscales)
+    lines = [f"**{tracker.name}: ID switches by kind, summed over hog.upscale {ups}**", "",
+             "| sequence | " + " | ".join(SWITCH_KINDS) + " | all |", "|---" * (len(SWITCH_KINDS) + 2) + "|"]
+    for name, row in list(counts.items()) + [("all", {k: sum(r[k] for r in counts.values()) for k in SWITCH_KINDS})]:
+        lines.append(f"| {name} | " + " | ".join(str(row[k]) for k in SWITCH_KINDS) + f" | {sum(row.values())} |")
+    return "\n".join(lines) + "\n"
+
+
 def synthetic_speed(tracker, *, people: int = 10, frames: int = 500, seed: int = 0) -> tuple[float, float]:
     """Updates per wall second and per CPU second (``time.process_time``: on a shared machine
     the time the process actually ran) of ``tracker`` on 10 people walking across a 640x480
@@ -425,7 +466,25 @@ def main(argv: list[str] | None = None) -> int:
                     help="also score every tracker on the detections at each hog.upscale (the trust sweep)")
     ap.add_argument("--detections-only", action="store_true", help="only fill the detection cache")
     ap.add_argument("--readme", type=Path, help="replace this file's '## Person tracker' section")
+    ap.add_argument("--set", action="append", default=[], metavar="tracking.FIELD=VALUE",
+                    help="override one of our tracker's parameters (repeatable)")
+    ap.add_argument("--switches", action="store_true",
+                    help="only print our tracker's ID switches by kind over --upscales, and each one at the default")
     args = ap.parse_args(argv)
+    from groupleader.params import AnalyzeParams
+
+    if any(not kv.startswith("tracking.") for kv in args.set):
+        ap.error("--set takes tracking.FIELD=VALUE only")
+    ours = AnalyzeParams().with_overrides(dict(kv.split("=", 1) for kv in args.set)).tracking
+    tuned = {**TUNED, "ours": ours}
+    if args.switches:
+        tracker = Ours(ours)
+        print(switches_table(tracker, args.upscales or [HOGParams().upscale], args.cache, args.stability_cache))
+        for seq in sequences():
+            d = Data(seq, args.cache, stability_cache=args.stability_cache)
+            for s in switch_kinds(d, run_tracker(tracker, d)[0]):
+                print(f"{d.name} frame {s['frame']}: person {s['gt']}, unmatched {s['gap']} frames: {s['kind']}")
+        return 0
     data = []
     for seq in sequences():
         data.append(Data(seq, args.cache, stability_cache=args.stability_cache))
@@ -434,7 +493,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.detections_only:
         return 0
     rows, cpu_ups = [], []
-    for tracker in all_trackers(TUNED):
+    for tracker in all_trackers(tuned):
         run_tracker.cpu = 0.0
         df, ups = evaluate(tracker, data)
         rows.append((tracker.name, df, ups))
@@ -454,7 +513,7 @@ def main(argv: list[str] | None = None) -> int:
         for up in args.upscales:
             hog = HOGParams() if up == HOGParams().upscale else dataclasses.replace(HOGParams(), upscale=up)
             sub = [Data(seq, args.cache, hog, stability_cache=args.stability_cache) for seq in sequences()]
-            for tracker in all_trackers(TUNED):
+            for tracker in all_trackers(tuned):
                 df, _ = evaluate(tracker, sub)
                 sweep[tracker.name].append(df)
             print(f"upscale {up} done", flush=True)
@@ -463,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
     speed = ["| tracker | real sequences: updates/s (wall) | x paper | per CPU second | x paper | "
              "10 people, synthetic: updates/s (wall) | x paper | per CPU second | x paper |",
              "|---|---|---|---|---|---|---|---|---|"]
-    synth = [synthetic_speed(t) for t in all_trackers(TUNED)]
+    synth = [synthetic_speed(t) for t in all_trackers(tuned)]
     for (tname, _, ups), cu, (wall, cpu) in zip(rows, cpu_ups, synth):
         speed.append(f"| {tname} | {ups:,.0f} | {ups / paper_ups:.2f} | {cu:,.0f} | {cu / cpu_ups[0]:.2f} | "
                      f"{wall:,.0f} | {wall / synth[0][0]:.2f} | {cpu:,.0f} | {cpu / synth[0][1]:.2f} |")
