@@ -13,6 +13,9 @@ few frames comes back as someone new. This tracker follows the systems built sin
   out of reach (Mahalanobis gate, Deep SORT);
 - tentative / confirmed / lost track states (SORT, Deep SORT): a track gets an id only after
   ``n_init`` consecutive hits, so one-frame false positives never reach the role logic;
+- observation-centric recovery (Cao et al. 2023, "Observation-centric SORT: rethinking SORT for
+  robust multi-object tracking", OC-SORT): a person the prediction has overshot is matched by
+  the box they were last seen with;
 - every box used (Zhang et al. 2022, "ByteTrack: multi-object tracking by associating every
   detection box"): low-score boxes cannot start a track but keep a confirmed one alive;
 - a hue-saturation histogram of the torso (Algabri and Choi 2020, "Deep-learning-based indoor
