@@ -413,8 +413,9 @@ class TrackingParams:
     #: The gate's measurement noise on the height, as a multiple of ``std_position`` (ours):
     #: HOG's box of one person jumps by 20-30 % in height between frames (a partial body found at
     #: another pyramid level), and a box gated out of its person's track started a double of
-    #: them. 2: IDF1 on the tuning sequences unchanged (74.0 over hog.upscale 1.48-1.50), 2.4
-    #: fewer switches on the two others (measured in benchmarks/README.md section "Person tracker: where identities switched").
+    #: them. 2 (3 and 5 alike): IDF1 on the tuning sequences unchanged (74.0 over hog.upscale
+    #: 1.48-1.50), on the two others +2.2 IDF1 and 3 switches fewer a point (measured in
+    #: benchmarks/README.md section "Person tracker: where identities switched").
     gate_height_noise: float = 2.0
     #: Observation-centric recovery (Cao et al. 2023, "Observation-centric SORT: rethinking SORT
     #: for robust multi-object tracking", OC-SORT: IoU 0.3): a person left unmatched is matched
@@ -436,7 +437,9 @@ class TrackingParams:
     centre_weight: float = 0.5
     #: 0: appearance only re-identifies. 0.3 (ours): on the tuning sequences over hog.upscale
     #: 1.48-1.50, 1.7 fewer switches and +0.5 IDF1 (0.2 and 0.4-0.5 no better; before the
-    #: duplicate-track fixes 0.5 changed IDF1 by under half a point), measured in benchmarks/README.md section "Person tracker: where identities switched".
+    #: duplicate-track fixes 0.5 changed IDF1 by under half a point), measured in
+    #: benchmarks/README.md section "Person tracker: where identities switched". It also moves
+    #: `ours` role accuracy with ``--fast`` (same section).
     appearance_weight: float = 0.3
     max_cost: float = 1.2
     #: IoU a low-score box needs with a confirmed track (ByteTrack's second association: 0.5).
