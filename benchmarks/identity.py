@@ -312,6 +312,47 @@ def evaluate(tracker, data: list[Data]):
     return df, calls / max(spent, 1e-9)
 
 
+#: Kinds of ID switch (:func:`switch_kinds`), in the order the tables show them.
+SWITCH_KINDS = ("new id after a gap", "id of another person", "back to its own earlier id (a double)")
+
+
+def switch_kinds(data: Data, result: dict[int, tuple[np.ndarray, np.ndarray]]) -> list[dict]:
+    """Every ID switch of ``result`` on ``data``: frame, ground-truth id, frames since that
+    person was last matched (gap), and its kind: the id it switched to was never on a labelled
+    person before (the person came back as someone new), was last on another labelled person
+    (an id taken over: a crossing, or a merged box after an occlusion), or was this person's
+    own earlier id (two tracks on one person, taking the boxes in turn)."""
+    events = accumulate(data, result).mot_events
+    frames = events.index.get_level_values(0)
+    out = []
+    for (frame, _), row in events[events.Type == "SWITCH"].iterrows():
+        before = events[(events.OId == row.OId) & (frames < frame) & events.HId.notna()]
+        gap = int(frame - before.index.get_level_values(0)[-1])
+        held = events[(events.HId == row.HId) & (frames < frame) & events.OId.notna()]
+        kind = (SWITCH_KINDS[0] if held.empty else SWITCH_KINDS[2] if held.OId.iloc[-1] == row.OId
+                else SWITCH_KINDS[1])
+        out.append({"frame": int(frame), "gt": int(row.OId), "gap": gap, "kind": kind})
+    return out
+
+
+def switches_table(tracker, upscales: list[float], cache: Path, stability_cache: Path | None) -> str:
+    """Markdown: ``tracker``'s ID switches by kind, per sequence, summed over ``upscales``."""
+    counts: dict[str, dict[str, int]] = {}
+    for up in upscales:
+        hog = HOGParams() if up == HOGParams().upscale else dataclasses.replace(HOGParams(), upscale=up)
+        for seq in sequences():
+            d = Data(seq, cache, hog, stability_cache=stability_cache)
+            row = counts.setdefault(d.name, dict.fromkeys(SWITCH_KINDS, 0))
+            for s in switch_kinds(d, run_tracker(tracker, d)[0]):
+                row[s["kind"]] += 1
+    ups = ", ".join(f"{u:g}" for u in upscales)
+    lines = [f"**{tracker.name}: ID switches by kind, summed over hog.upscale {ups}**", "",
+             "| sequence | " + " | ".join(SWITCH_KINDS) + " | all |", "|---" * (len(SWITCH_KINDS) + 2) + "|"]
+    for name, row in list(counts.items()) + [("all", {k: sum(r[k] for r in counts.values()) for k in SWITCH_KINDS})]:
+        lines.append(f"| {name} | " + " | ".join(str(row[k]) for k in SWITCH_KINDS) + f" | {sum(row.values())} |")
+    return "\n".join(lines) + "\n"
+
+
 def synthetic_speed(tracker, *, people: int = 10, frames: int = 500, seed: int = 0) -> tuple[float, float]:
     """Updates per wall second and per CPU second (``time.process_time``: on a shared machine
     the time the process actually ran) of ``tracker`` on 10 people walking across a 640x480
@@ -343,8 +384,9 @@ def synthetic_speed(tracker, *, people: int = 10, frames: int = 500, seed: int =
     return frames / spent, frames / spent_cpu
 
 
-def table(rows: list[tuple[str, object, float]], sequences_: list[str]) -> str:
-    """Markdown: one block per sequence and overall; each tracker a row."""
+def table(rows: list[tuple[str, object, float]], sequences_: list[str], recorded: list[str] = ()) -> str:
+    """Markdown: one block per sequence and overall; each tracker a row (``recorded``: trackers
+    shown with their RECORDED figures)."""
     lines = []
     for name in sequences_ + ["HELD-OUT", "OVERALL"]:
         tuned = " (tuned on)" if name in TUNED_ON else ""
@@ -356,14 +398,54 @@ def table(rows: list[tuple[str, object, float]], sequences_: list[str]) -> str:
             r = df.loc[name]
             lines.append(f"| {tname} | {100 * r['mota']:.1f} | {100 * r['idf1']:.1f} | {int(r['num_switches'])} | "
                          f"{int(r['num_fragmentations'])} | {int(r['num_false_positives'])} | {int(r['num_misses'])} |")
+        for tname in recorded:
+            mota, idf1, sw, frag, fp, miss = RECORDED[tname][name]
+            lines.append(f"| {tname}, recorded | {mota:.1f} | {idf1:.1f} | {sw} | {frag} | {fp} | {miss} |")
         lines.append("")
     return "\n".join(lines)
 
 
+def installed(tracker) -> bool:
+    """bytetracker and norfair are benchmark-only extras: absent, they are not run."""
+    module = {ByteTrackPyPI: "bytetracker", Norfair: "norfair"}.get(type(tracker))
+    if module is None:
+        return True
+    import importlib.util
+
+    return importlib.util.find_spec(module) is not None
+
+
 def all_trackers(tuned: dict | None = None) -> list:
     tuned = tuned or {}
-    return [Paper(), Ours(tuned.get("ours", TrackingParams())),
-            ByteTrackPyPI(**tuned.get("bytetracker", {})), Norfair(**tuned.get("norfair", {}))]
+    trackers = [Paper(), Ours(tuned.get("ours", TrackingParams())),
+                ByteTrackPyPI(**tuned.get("bytetracker", {})), Norfair(**tuned.get("norfair", {}))]
+    return [t for t in trackers if installed(t)]
+
+
+#: Figures of the trackers not installed here, as last measured by this benchmark on the same
+#: default HOG detections (``RECORDED_BOXES`` boxes): per sequence MOTA, IDF1, ID switches,
+#: fragmentations, FP, misses; then the sweep's IDF1 overall, IDF1 held out, MOTA overall (mean,
+#: min, max, in %) and ID switches overall (mean, min, max).
+RECORDED_BOXES = 2987
+RECORDED = {
+    ByteTrackPyPI.name: {
+        "pets09-s3mf1": (76.0, 86.6, 1, 21, 14, 134), "tud-campus": (25.3, 38.8, 0, 16, 7, 261),
+        "tud-stadtmitte": (57.1, 60.8, 6, 32, 45, 445), "pets09-s2l1": (68.5, 66.1, 12, 69, 79, 445),
+        "HELD-OUT": (63.9, 64.0, 18, 101, 124, 890), "OVERALL": (62.2, 66.1, 19, 138, 145, 1285),
+        "sweep": ((64.6, 61.7, 66.3), (62.5, 59.1, 64.6), (60.8, 58.3, 62.5), (21, 13, 28)),
+    },
+    Norfair.name: {
+        "pets09-s3mf1": (77.4, 87.8, 0, 10, 24, 116), "tud-campus": (39.3, 55.3, 4, 8, 21, 193),
+        "tud-stadtmitte": (57.6, 65.2, 9, 18, 61, 420), "pets09-s2l1": (69.1, 59.6, 15, 29, 165, 345),
+        "HELD-OUT": (64.5, 61.7, 24, 47, 226, 765), "OVERALL": (64.2, 65.6, 28, 65, 271, 1074),
+        "sweep": ((61.5, 58.8, 65.6), (58.3, 54.6, 61.7), (62.9, 61.1, 64.2), (32, 27, 35)),
+    },
+}
+
+
+def recorded_missing() -> list[str]:
+    """Names of the trackers with recorded figures that are not installed here."""
+    return [t.name for t in (ByteTrackPyPI(), Norfair()) if not installed(t)]
 
 
 #: Competitors' settings, tuned on TUNED_ON like ours (``--tune``); defaults are their READMEs'.
@@ -384,7 +466,25 @@ def main(argv: list[str] | None = None) -> int:
                     help="also score every tracker on the detections at each hog.upscale (the trust sweep)")
     ap.add_argument("--detections-only", action="store_true", help="only fill the detection cache")
     ap.add_argument("--readme", type=Path, help="replace this file's '## Person tracker' section")
+    ap.add_argument("--set", action="append", default=[], metavar="tracking.FIELD=VALUE",
+                    help="override one of our tracker's parameters (repeatable)")
+    ap.add_argument("--switches", action="store_true",
+                    help="only print our tracker's ID switches by kind over --upscales, and each one at the default")
     args = ap.parse_args(argv)
+    from groupleader.params import AnalyzeParams
+
+    if any(not kv.startswith("tracking.") for kv in args.set):
+        ap.error("--set takes tracking.FIELD=VALUE only")
+    ours = AnalyzeParams().with_overrides(dict(kv.split("=", 1) for kv in args.set)).tracking
+    tuned = {**TUNED, "ours": ours}
+    if args.switches:
+        tracker = Ours(ours)
+        print(switches_table(tracker, args.upscales or [HOGParams().upscale], args.cache, args.stability_cache))
+        for seq in sequences():
+            d = Data(seq, args.cache, stability_cache=args.stability_cache)
+            for s in switch_kinds(d, run_tracker(tracker, d)[0]):
+                print(f"{d.name} frame {s['frame']}: person {s['gt']}, unmatched {s['gap']} frames: {s['kind']}")
+        return 0
     data = []
     for seq in sequences():
         data.append(Data(seq, args.cache, stability_cache=args.stability_cache))
@@ -393,7 +493,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.detections_only:
         return 0
     rows, cpu_ups = [], []
-    for tracker in all_trackers(TUNED):
+    for tracker in all_trackers(tuned):
         run_tracker.cpu = 0.0
         df, ups = evaluate(tracker, data)
         rows.append((tracker.name, df, ups))
@@ -401,22 +501,28 @@ def main(argv: list[str] | None = None) -> int:
         print(tracker.name, f"{ups:.0f} updates/s", flush=True)
     text = (f"Detections: HOG at the default parameters (hog.upscale {HOGParams().upscale}), "
             f"{sum(len(v) for d in data for v in d.dets.values())} boxes on {sum(len(d.dets) for d in data)} frames.\n\n")
-    text += table(rows, [d.name for d in data])
+    boxes = sum(len(v) for d in data for v in d.dets.values())
+    # Recorded figures hold only for the detections they were measured on.
+    recorded = recorded_missing() if boxes == RECORDED_BOXES else []
+    if recorded:
+        text += (f"Not installed here, so shown as last recorded on these same {boxes} detections: "
+                 f"{', '.join(recorded)}.\n\n")
+    text += table(rows, [d.name for d in data], recorded)
     if args.upscales:
         sweep: dict[str, list] = {r[0]: [] for r in rows}
         for up in args.upscales:
             hog = HOGParams() if up == HOGParams().upscale else dataclasses.replace(HOGParams(), upscale=up)
             sub = [Data(seq, args.cache, hog, stability_cache=args.stability_cache) for seq in sequences()]
-            for tracker in all_trackers(TUNED):
+            for tracker in all_trackers(tuned):
                 df, _ = evaluate(tracker, sub)
                 sweep[tracker.name].append(df)
             print(f"upscale {up} done", flush=True)
-        text += "\n" + sweep_table(sweep, args.upscales) + "\n"
+        text += "\n" + sweep_table(sweep, args.upscales, recorded) + "\n"
     paper_ups = rows[0][2]
     speed = ["| tracker | real sequences: updates/s (wall) | x paper | per CPU second | x paper | "
              "10 people, synthetic: updates/s (wall) | x paper | per CPU second | x paper |",
              "|---|---|---|---|---|---|---|---|---|"]
-    synth = [synthetic_speed(t) for t in all_trackers(TUNED)]
+    synth = [synthetic_speed(t) for t in all_trackers(tuned)]
     for (tname, _, ups), cu, (wall, cpu) in zip(rows, cpu_ups, synth):
         speed.append(f"| {tname} | {ups:,.0f} | {ups / paper_ups:.2f} | {cu:,.0f} | {cu / cpu_ups[0]:.2f} | "
                      f"{wall:,.0f} | {wall / synth[0][0]:.2f} | {cpu:,.0f} | {cpu / synth[0][1]:.2f} |")
@@ -428,7 +534,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def sweep_table(sweep: dict[str, list], upscales: list[float]) -> str:
+def sweep_table(sweep: dict[str, list], upscales: list[float], recorded: list[str] = ()) -> str:
     """Markdown: each tracker's overall and held-out IDF1, MOTA and ID switches over the
     hog.upscale sweep as mean / min / max."""
     ups = ", ".join(f"{u:g}" for u in upscales)
@@ -444,6 +550,10 @@ def sweep_table(sweep: dict[str, list], upscales: list[float]) -> str:
         lines.append(f"| {name} | {mmm([d.loc['OVERALL', 'idf1'] for d in dfs])} | "
                      f"{mmm([d.loc['HELD-OUT', 'idf1'] for d in dfs])} | {mmm([d.loc['OVERALL', 'mota'] for d in dfs])} | "
                      f"{mmm([d.loc['OVERALL', 'num_switches'] for d in dfs], pct=False)} |")
+    for name in recorded:
+        cells = [" / ".join(f"{x:.1f}" for x in v) for v in RECORDED[name]["sweep"][:3]]
+        cells.append(" / ".join(f"{x:.0f}" for x in RECORDED[name]["sweep"][3]))
+        lines.append(f"| {name}, recorded | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -452,9 +562,11 @@ def _write_readme(path: Path, body: str) -> None:
 
     machine = f"{os.cpu_count()} CPUs (nproc), {platform.processor() or platform.machine()}; Python {platform.python_version()}, OpenCV {cv2.__version__}"
     section = ("## Person tracker\n\n" + (__doc__.split("\n\n")[1].replace("\n", " ")) + "\n\n"
-               "Command: `PYTHONPATH=. nice python benchmarks/identity.py --stability-cache /tmp/identity/stab/hog "
-               "--readme benchmarks/README.md` (the stability cache only saves HOG time)  \n"
-               f"Machine: {machine}  \nTuned on: {', '.join(TUNED_ON)}; the other two were not used for tuning.\n\n" + body)
+               "Command: `PYTHONPATH=. nice python benchmarks/identity.py --stability-cache /tmp/stable/hog "
+               "--cache /tmp/identity/cache --readme benchmarks/README.md` (the stability cache only saves HOG time)  \n"
+               f"Machine: {machine}  \nTuned on: {', '.join(TUNED_ON)}; no parameter value was chosen on the other "
+               "two (they were read to find where identities switch, so hog.upscale 1.51 and 1.52 are the "
+               "points no choice looked at).\n\n" + body)
     text = path.read_text()
     pattern = re.compile(r"## Person tracker\n.*?(?=\n## |\Z)", re.S)
     text = pattern.sub(lambda m: section, text) if pattern.search(text) else text.rstrip() + "\n\n" + section

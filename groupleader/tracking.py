@@ -13,6 +13,9 @@ few frames comes back as someone new. This tracker follows the systems built sin
   out of reach (Mahalanobis gate, Deep SORT);
 - tentative / confirmed / lost track states (SORT, Deep SORT): a track gets an id only after
   ``n_init`` consecutive hits, so one-frame false positives never reach the role logic;
+- observation-centric recovery (Cao et al. 2023, "Observation-centric SORT: rethinking SORT for
+  robust multi-object tracking", OC-SORT): a person the prediction has overshot is matched by
+  the box they were last seen with;
 - every box used (Zhang et al. 2022, "ByteTrack: multi-object tracking by associating every
   detection box"): low-score boxes cannot start a track but keep a confirmed one alive;
 - a hue-saturation histogram of the torso (Algabri and Choi 2020, "Deep-learning-based indoor
@@ -221,7 +224,13 @@ class PersonTracker:
             predicted = to_xywh(mean[:, :4])
             iou = iou_matrix(predicted, boxes)
             innov = z[None, :, :] - mean[:, None, :4]
-            maha = np.einsum("tni,tij,tnj->tn", innov, np.linalg.inv(s), innov)
+            gate_s = s
+            if p.gate_height_noise != 1.0:
+                # HOG's box of one person jumps by 20-30 % in height between frames (a partial
+                # body found at another pyramid level): the gate allows more height noise.
+                gate_s = s.copy()
+                gate_s[:, 3, 3] += (p.gate_height_noise ** 2 - 1.0) * (p.std_position * mean[:, 3]) ** 2
+            maha = np.einsum("tni,tij,tnj->tn", innov, np.linalg.inv(gate_s), innov)
             inside = maha <= p.gate
             dist = np.linalg.norm(innov[:, :, :2], axis=2)
             height = np.maximum(mean[:, 3][:, None], z[None, :, 3])
@@ -240,7 +249,7 @@ class PersonTracker:
             if len(rows) and len(high):
                 cost = motion[np.ix_(rows, high)]
                 if features is not None and p.appearance_weight > 0:
-                    cost = cost + p.appearance_weight * self._appearance([tracks[i] for i in rows], features.get(high))
+                    cost = self._with_appearance(cost, [tracks[i] for i in rows], features, high)
                 match(rows, high, cost, p.max_cost)
             taken = set(assigned.values())
             # 2. ByteTrack's second association: people matched on the previous frame, still
@@ -257,6 +266,18 @@ class PersonTracker:
                 sub = iou[np.ix_(rows, free)]
                 ok = inside[np.ix_(rows, free)] & (sub >= p.tentative_iou)
                 match(rows, free, np.where(ok, 1.0 - sub, _INF), 1.0 - p.tentative_iou)
+            # 3b. Observation-centric recovery (OC-SORT): people still unmatched against the boxes
+            # left, by the IoU of the box they were last seen with, since a velocity estimated
+            # before an occlusion carries the prediction past where they stopped or turned.
+            if p.recover_iou < 1.0:
+                free = np.array([j for j in high if j not in assigned], dtype=int)
+                taken = set(assigned.values())
+                rows = np.array([i for i in range(len(tracks)) if i not in taken and state[i] != TENTATIVE
+                                 and seen[i] <= p.max_lost + steps], dtype=int)
+                if len(rows) and len(free):
+                    last = np.stack([tracks[i].last_box for i in rows])
+                    sub = iou_matrix(last, boxes[free])
+                    match(rows, free, np.where(sub >= p.recover_iou, 1.0 - sub, _INF), 1.0 - p.recover_iou)
             # 4. Re-identification: people lost beyond the motion model's reach, by appearance.
             free = np.array([j for j in high if j not in assigned], dtype=int)
             taken = set(assigned.values())
@@ -297,10 +318,17 @@ class PersonTracker:
                 track.state = LOST
         # Tentative tracks must be seen on consecutive frames (SORT, ByteTrack).
         self.tracks = [t for t in tracks if t.state != TENTATIVE or t.last_frame == frame_index]
-        # 5. New tentative tracks from the confident boxes no one took.
-        for j in range(n):
-            if j in assigned or scores[j] < max(p.new_score, p.high_score, p.low_score):
+        # 5. New tentative tracks from the confident boxes no one took, unless the box lies on a
+        # person already tracked (a second HOG box on one body would become their double).
+        floor = max(p.new_score, p.high_score, p.low_score)
+        candidates = [j for j in range(n) if j not in assigned and scores[j] >= floor]
+        if p.birth_iou < 1.0 and candidates:
+            blocked, among = self._birth_blocked(boxes, candidates, assigned, frame_index)
+        kept: list[int] = []  # positions in ``candidates`` of the boxes that started a track
+        for k, j in enumerate(candidates):
+            if p.birth_iou < 1.0 and (blocked[k] or among[k, kept].any()):
                 continue
+            kept.append(k)
             mean_j, cov_j = self._initiate(z[j])
             track = PersonTrack(self._next_key, mean_j, cov_j, frame_index, frame_index, last_box=boxes[j].copy())
             self._next_key += 1
@@ -316,6 +344,40 @@ class PersonTracker:
         shown = np.array(sorted(out_ids), dtype=int)
         out = detections[shown]
         out.track_ids = np.array([out_ids[j] for j in shown], dtype=int)
+        return out
+
+    def _birth_blocked(self, boxes: np.ndarray, candidates: list[int], assigned: dict[int, int], frame_index: int):
+        """((C,) bool, (C, C) bool) for the boxes ``candidates``: each overlaps, by more than
+        ``birth_iou`` IoU, a box matched this frame or the prediction of a person lost at most
+        ``max_lost`` frames; each overlaps another candidate so."""
+        p = self.params
+        mine = boxes[candidates]
+        others = [boxes[j] for j in assigned]
+        others += [t.box for t in self.tracks if t.state != TENTATIVE and t.last_frame < frame_index
+                   and frame_index - t.last_frame <= p.max_lost]
+        blocked = np.zeros(len(mine), bool)
+        if others:
+            blocked = (iou_matrix(mine, np.array(others, dtype=float)) > p.birth_iou).any(axis=1)
+        return blocked, iou_matrix(mine, mine) > p.birth_iou
+
+    def _with_appearance(self, cost: np.ndarray, tracks: list[PersonTrack], features: _LazyFeatures,
+                         dets: np.ndarray) -> np.ndarray:
+        """``cost`` (T, N) plus ``appearance_weight`` times the appearance distance (at most 1).
+
+        The assignment is the same as with the distance on every pair, but the histograms of the
+        boxes whose match it cannot change (most of them, most frames) are never computed: a pair
+        that is alone in reach of each other (no rival person, no rival box) stays matched
+        whatever its appearance unless that lifts it over ``max_cost``."""
+        p = self.params
+        ok = cost <= p.max_cost
+        rival = (ok.sum(1) > 1)[:, None] | (ok.sum(0) > 1)[None, :]
+        contested = ok & (rival | (cost > p.max_cost - p.appearance_weight))
+        cols = np.flatnonzero(contested.any(axis=0))
+        if not len(cols):
+            return cost
+        out = cost.copy()
+        extra = p.appearance_weight * self._appearance(tracks, features.get(dets[cols]))
+        out[:, cols] += np.where(contested[:, cols], extra, 0.0)
         return out
 
     def _appearance(self, tracks: list[PersonTrack], features: np.ndarray) -> np.ndarray:
