@@ -20,6 +20,7 @@ def to_dict(params: Any) -> dict[str, Any]:
 
 #: The name each stage has in params.json and ``--set STAGE.FIELD``.
 STAGE_NAMES = {"MotionParams": "motion", "DSSTParams": "dsst", "HeadingParams": "heading", "HOGParams": "hog",
+               "DetectorParams": "detector",
                "MatchingParams": "matching", "EvalParams": "eval", "RoleParams": "roles",
                "PipelineParams": "pipeline", "SynthParams": "synth"}
 
@@ -56,6 +57,9 @@ _ranges("heading", "interval:>=1 margin:>=0 torso_y:0..1 centroid_radius:>=0 axi
 _ranges("hog", "win_stride:>=1 padding:>=0 scale:>1 group_threshold:>=0 nms_overlap:(0..1] upscale:>0 "
                "max_width:>=64 box_fraction:(0..1] auto_frames:>=1 auto_margin:>0 auto_min:>0 min_level:>=0 "
                "levels_margin:>=0")
+_ranges("detector", "ssd_input:>=32 ssd_score:0..1 ssd_nms_iou:(0..1] ssd_max_boxes:>=1 ssd_score_scale:>0 "
+                    "ssd_min_scale:(0..1] ssd_max_scale:(0..1] ssd_aspect_ratios:>0 ssd_box_scales:>0 "
+                    "union_iou:(0..1] auto_frames:>=1 auto_height:>=0")
 _ranges("matching", "max_distance:>0 max_missed:>=0 diff_threshold:>=0 history_length:>=0")
 _ranges("eval", "iou_threshold:(0..1] sampling_rate:>=1 mot_iou_thresholds:(0..1] success_steps:>=2")
 _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 proximity:>=0 "
@@ -72,7 +76,8 @@ _ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 hog
 _ranges("synth", "width:>=64 height:>=64 fps:>0 noise_sigma:>=0 blur_sigma:>=0 shake_px:>=0")
 #: Fields that name one of a few choices.
 CHOICES = {"motion.deviation_mode": ("spatial", "intensity"), "heading.mode": ("centroid", "body", "axis"),
-           "roles.mode": ("paper", "exponential", "ours"), "roles.state": ("auto", "transitory", "stationary")}
+           "roles.mode": ("paper", "exponential", "ours"),
+           "detector.kind": ("hog", "ssd", "union", "auto"), "roles.state": ("auto", "transitory", "stationary")}
 
 
 def _describe(rule: tuple[float | None, float | None, bool, bool]) -> str:
@@ -336,6 +341,65 @@ class HOGParams:
         if (self.min_level > 0 or self.auto_levels) and self.use_meanshift_grouping:
             raise ValueError("hog.min_level / hog.auto_levels need OpenCV's default grouping "
                              "(hog.use_meanshift_grouping=false)")
+
+
+@dataclass(frozen=True)
+class DetectorParams:
+    """Which people detector feeds the pipeline (ours; the paper uses HOG only, 3.2).
+
+    ``hog`` is :class:`HOGParams`' detector. ``ssd`` is SSD (Liu et al. 2016, "SSD: Single Shot
+    MultiBox Detector") with the SSDLite heads and MobileNetV2 backbone of Sandler et al. 2018
+    ("MobileNetV2: Inverted Residuals and Linear Bottlenecks"), a person-only network run by
+    OpenCV's DNN module (``groupleader.ssd``; weights: ``groupleader fetch-ssd``). ``union``
+    keeps every SSD box and adds the HOG boxes no SSD box overlaps. ``auto`` picks per video
+    (``auto_height``). Figures: benchmarks/README.md "A second detector".
+    """
+
+    kind: str = "hog"
+    #: Path of the SSD graph (``frozen_inference_graph.pb``); empty = the installed package's
+    #: copy or the user cache (``groupleader.ssd_weights``).
+    ssd_weights: str = ""
+    #: Network input (width, height) px; the frame is stretched to it. Ours: 400x300 keeps a
+    #: 4:3 frame's shape at about the 300x300 the network was trained at.
+    ssd_input: tuple[int, int] = (400, 300)
+    #: Person probability a box needs (ours: 0.18, measured in benchmarks/README.md "A second
+    #: detector"; the graph's own threshold is 1e-8, leaving the choice to the user).
+    ssd_score: float = 0.18
+    #: IoU above which the weaker of two boxes goes: the graph's own non-maximum suppression.
+    ssd_nms_iou: float = 0.6
+    #: At most this many boxes a frame (the graph's own limit).
+    ssd_max_boxes: int = 100
+    #: Probabilities are multiplied by this so the person tracker's score thresholds, set on
+    #: HOG's SVM margins (:class:`TrackingParams`, median margin 2.5), keep their meaning: a
+    #: probability of 0.5 becomes 2.5, and 0.2 the 1.0 that may start a track (ours).
+    ssd_score_scale: float = 5.0
+    #: Anchor scales of the six feature maps, evenly spaced between these (Liu et al. 2016, eq. 4:
+    #: 0.2 and 0.9; the TensorFlow SSDLite-MobileNetV2 configuration the graph was trained with:
+    #: 0.2 and 0.95), and the aspect ratios of each map but the lowest (Liu et al. 2016, 2.2).
+    ssd_min_scale: float = 0.2
+    ssd_max_scale: float = 0.95
+    ssd_aspect_ratios: tuple[float, ...] = (1.0, 2.0, 0.5, 3.0, 1.0 / 3.0)
+    #: Box-regression divisors (y, x, h, w): the graph's own decoder constants (10, 10, 5, 5).
+    ssd_box_scales: tuple[float, float, float, float] = (10.0, 10.0, 5.0, 5.0)
+    #: ``union``: a HOG box overlapping an SSD box at least this IoU is the same person and
+    #: goes (ours: the evaluation's match threshold).
+    union_iou: float = 0.5
+    #: ``auto``: SSD runs on the opening ``auto_frames`` frames; when the median height of its
+    #: boxes is at least ``auto_height`` of the frame's height (people close to the camera) the
+    #: video gets ``auto_close``, else ``auto_far`` (ours: benchmarks/README.md "A second
+    #: detector"). The choice is written to params.json ("resolved").
+    auto_frames: int = 5
+    auto_height: float = 0.3
+    auto_close: str = "ssd"
+    auto_far: str = "hog"
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+        for name in ("auto_close", "auto_far"):
+            if getattr(self, name) not in ("hog", "ssd", "union"):
+                raise ValueError(f"detector.{name} must be one of hog, ssd, union, got {getattr(self, name)!r}")
+        if self.ssd_min_scale > self.ssd_max_scale:
+            raise ValueError("detector.ssd_min_scale must be <= detector.ssd_max_scale")
 
 
 @dataclass(frozen=True)
@@ -739,6 +803,7 @@ class AnalyzeParams:
 
     motion: MotionParams = MotionParams()
     hog: HOGParams = HOGParams()
+    detector: DetectorParams = DetectorParams()
     matching: MatchingParams = MatchingParams()
     tracking: TrackingParams = TrackingParams()
     roles: RoleParams = RoleParams()

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from groupleader import detectors
 from groupleader.detect_strategy import make_strategy
 from groupleader.errors import GroupleaderError
 from groupleader.motion import MotionDetector, box_motion
@@ -91,6 +92,23 @@ def _calibrate(frames: Iterator[Frame], people: PeopleDetector, params: AnalyzeP
     return itertools.chain(opening, frames)
 
 
+def _choose_detector(frames: Iterator[Frame], params: AnalyzeParams, make_hog, clock: _Clock,
+                     resolved: dict | None):
+    """``detector.kind = auto``: SSD on the opening frames picks the detector for the whole video
+    (``groupleader.detectors.choose``), before anything runs. Returns the frames, opening ones
+    included, and the detector."""
+    from groupleader.ssd import SSDDetector
+
+    opening = list(itertools.islice(frames, max(1, params.detector.auto_frames)))
+    with clock("hog"):
+        ssd = SSDDetector(params=params.detector)
+        kind = detectors.choose(ssd, [f.image for f in opening], params.detector)
+        people = detectors.build(kind, params.detector, make_hog, ssd=ssd)
+    if resolved is not None:
+        resolved["detector.kind"] = kind
+    return itertools.chain(opening, frames), people
+
+
 def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
         stage_times: dict[str, float] | None = None, resolved: dict | None = None) -> Iterator[FrameResult]:
     """Run every stage over ``frames``; yields one FrameResult per frame, in order.
@@ -109,7 +127,11 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     sched = params.pipeline
     clock = _Clock(stage_times)
     motion = MotionDetector(params=params.motion)
-    people = PeopleDetector(params=params.hog)
+    def make_hog():
+        return PeopleDetector(params=params.hog)
+
+    kind = params.detector.kind
+    people = None if kind == "auto" else detectors.build(kind, params.detector, make_hog)
     matcher = make_tracker(matching=params.matching, tracking=params.tracking, role_mode=params.roles.mode)
     activeness = ActivenessFilter(params=params.roles)
     roles = make_role_logic(params.roles)
@@ -157,7 +179,9 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     frames = iter(frames)
     if sched.max_side > 0:
         frames = reduce_frames(frames, sched.max_side, resolved)
-    if params.hog.auto_upscale or params.hog.auto_levels:
+    if people is None:
+        frames, people = _choose_detector(frames, params, make_hog, clock, resolved)
+    if (params.hog.auto_upscale or params.hog.auto_levels) and hasattr(people, "calibrate"):
         frames = _calibrate(frames, people, params, clock, resolved)
     strategy = make_strategy(sched, people=people, clock=clock)
     source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
