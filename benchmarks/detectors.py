@@ -5,7 +5,8 @@ on every frame (results cached by frame content under ``--cache``; time is the w
 ``detect`` call with OpenCV on one thread, all settings in this one process):
 
 * ``hog``: :class:`groupleader.people.PeopleDetector` at ``hog.upscale`` 1.50 and 1.51;
-* ``ssd``: :class:`groupleader.ssd.SSDDetector` at ``detector.ssd_input`` 400x300 and 404x303;
+* ``ssd``: :class:`groupleader.ssd.SSDDetector` at ``detector.ssd_input`` 400x300, 404x303 and
+  396x297 (1 % either way), and 300x300 (the training size);
 * ``union``: :func:`groupleader.detectors.union` of the two at each SSD size (HOG 1.50);
 * ``auto``: :func:`groupleader.detectors.choose` per video.
 
@@ -47,7 +48,9 @@ from groupleader.types import Detections  # noqa: E402
 
 #: label -> (kind, overrides); raw settings run a detector, the others combine cached ones.
 RAW = {"hog": ("hog", {"hog.upscale": 1.50}), "hog 1.51": ("hog", {"hog.upscale": 1.51}),
-       "ssd": ("ssd", {"detector.ssd_input": (400, 300)}), "ssd 404x303": ("ssd", {"detector.ssd_input": (404, 303)})}
+       "ssd": ("ssd", {"detector.ssd_input": (400, 300)}), "ssd 404x303": ("ssd", {"detector.ssd_input": (404, 303)}),
+       "ssd 396x297": ("ssd", {"detector.ssd_input": (396, 297)}),
+       "ssd 300x300": ("ssd", {"detector.ssd_input": (300, 300)})}
 UNIONS = {"union": ("hog", "ssd"), "union 404x303": ("hog", "ssd 404x303")}
 
 
@@ -112,7 +115,7 @@ class Lookup:
 
 
 def detection_scores(video, store: dict) -> tuple[float, float]:
-    gt = read_ground_truth(video.gt)
+    gt = read_ground_truth(video.gt, roles=video.roles)
     matched = n_gt = n_pred = 0
     for index in gt.frames:
         if index < video.start or (video.end is not None and index > video.end) or index not in store["boxes"]:

@@ -211,3 +211,50 @@ def test_real_network_finds_the_people_of_a_tud_campus_frame():
     half = det.detect(cv2.resize(image, (320, 240), interpolation=cv2.INTER_AREA))
     pairs, _, _ = associate(half.xywh * 2, found.xywh, iou_threshold=0.8)
     assert len(pairs) >= len(found) - 1
+
+
+# --- the pipeline with a stand-in network ---------------------------------------------------
+
+
+class _FakeSSD:
+    """Boxes at fixed fractions of whatever frame it is given; remembers the sizes it saw."""
+
+    seen: list = []
+    share = 0.4
+
+    def __init__(self, *, params=None, graph=None):
+        pass
+
+    def detect(self, image):
+        h, w = image.shape[:2]
+        _FakeSSD.seen.append((h, w))
+        return Detections(np.array([[0.25 * w, 0.25 * h, 0.1 * w, _FakeSSD.share * h]]), np.array([4.0]))
+
+
+def _run(monkeypatch, overrides, share=0.4):
+    import groupleader.ssd
+    from groupleader.pipeline import run
+    from groupleader.types import Frame
+
+    monkeypatch.setattr(groupleader.ssd, "SSDDetector", _FakeSSD)
+    _FakeSSD.seen, _FakeSSD.share = [], share
+    frames = [Frame(i, i * 40_000_000, np.full((480, 640, 3), 90, np.uint8)) for i in range(1, 7)]
+    params = AnalyzeParams().with_overrides({"roles.mode": "paper", "pipeline.track_leader": False, **overrides})
+    resolved: dict = {}
+    return list(run(iter(frames), params, resolved=resolved)), resolved
+
+
+def test_ssd_boxes_come_back_in_input_pixels_under_max_side(monkeypatch):
+    results, _ = _run(monkeypatch, {"detector.kind": "ssd", "pipeline.max_side": 320})
+    assert set(_FakeSSD.seen) == {(240, 320)}  # the network saw the reduced frame
+    boxes = np.concatenate([r.detections.xywh for r in results])
+    assert len(boxes) >= 5
+    np.testing.assert_allclose(boxes, np.tile([160.0, 120.0, 64.0, 192.0], (len(boxes), 1)))
+
+
+def test_auto_picks_ssd_for_tall_people_and_hog_for_short(monkeypatch):
+    _, resolved = _run(monkeypatch, {"detector.kind": "auto"}, share=0.4)
+    assert resolved["detector.kind"] == "ssd"
+    results, resolved = _run(monkeypatch, {"detector.kind": "auto"}, share=0.1)
+    assert resolved["detector.kind"] == "hog"
+    assert sum(len(r.detections) for r in results) == 0  # HOG finds nobody on a blank frame
