@@ -288,6 +288,10 @@ def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams
         outputs += [("--mcap-out", mcap_out), ("--mcap-out", mcap_out.with_name(mcap_out.name + ".partial"))]
     check_outputs(source_files(src), outputs)
     check_not_inside(source_files(src), out_dir, keep=keep)
+    if params.detector.kind != "hog":  # missing weights: say so before any output is written
+        from groupleader import ssd_weights
+
+        ssd_weights.find(params.detector.ssd_weights)
     with RunLock(out_dir, wait=lock_wait):
         return _analyze_locked(src, out_dir, params=params, render_video=render_video, progress=progress,
                                mcap_out=mcap_out, keep=keep)

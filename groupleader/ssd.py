@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import re
 import tempfile
+import threading
 from pathlib import Path
 
 import cv2
@@ -190,14 +191,19 @@ class SSDDetector:
         self._net = cv2.dnn.readNetFromTensorflow(str(graph), _cached_text(graph))
         self._net.setPreferableBackend(cv2.dnn.DNN_BACKEND_OPENCV)
         self._anchors: dict[tuple, np.ndarray] = {}
+        # One network holds one input and its outputs: the pipeline's detection threads
+        # (``pipeline.hog_threads``) take turns, or they would read each other's results.
+        self._lock = threading.Lock()
 
     def detect(self, image: np.ndarray) -> Detections:
         p = self.params
         height, width = image.shape[:2]
         # The graph scales pixels to [-1, 1] (2x/255 - 1) on RGB; its own resize is bilinear.
         blob = cv2.dnn.blobFromImage(image, 1 / 127.5, tuple(p.ssd_input), (127.5, 127.5, 127.5), swapRB=True)
-        self._net.setInput(blob)
-        codes, logits, grids = flatten_heads(self._net.forward(HEADS))
+        with self._lock:
+            self._net.setInput(blob)
+            outputs = self._net.forward(HEADS)
+        codes, logits, grids = flatten_heads(outputs)
         key = (tuple(grids), tuple(p.ssd_input))
         if key not in self._anchors:
             self._anchors[key] = anchors(grids, tuple(p.ssd_input), p)

@@ -258,3 +258,24 @@ def test_auto_picks_ssd_for_tall_people_and_hog_for_short(monkeypatch):
     results, resolved = _run(monkeypatch, {"detector.kind": "auto"}, share=0.1)
     assert resolved["detector.kind"] == "hog"
     assert sum(len(r.detections) for r in results) == 0  # HOG finds nobody on a blank frame
+
+
+def test_real_network_gives_each_thread_its_own_frame():
+    """The pipeline detects on two threads at once; one shared network must not mix frames."""
+    graph = _weights()
+    if not (TUD / "img1/000001.jpg").is_file():
+        pytest.skip("TUD-Campus is not on this machine")
+    from concurrent.futures import ThreadPoolExecutor
+
+    import cv2
+
+    from groupleader.ssd import SSDDetector
+
+    images = [cv2.imread(str(TUD / f"img1/{i:06d}.jpg")) for i in (1, 40)]
+    images[1] = cv2.flip(images[1], 1)  # a different picture with people elsewhere
+    det = SSDDetector(graph=graph)
+    alone = [det.detect(im).xywh for im in images]
+    with ThreadPoolExecutor(2) as pool:
+        together = list(pool.map(lambda im: det.detect(im).xywh, images * 3))
+    for i, got in enumerate(together):
+        np.testing.assert_array_equal(got, alone[i % 2])
