@@ -360,10 +360,13 @@ class DetectorParams:
     #: copy or the user cache (``groupleader.ssd_weights``).
     ssd_weights: str = ""
     #: Network input (width, height) px; the frame is stretched to it. Ours: 400x300 keeps a
-    #: 4:3 frame's shape at about the 300x300 the network was trained at.
+    #: 4:3 frame's shape at about the 300x300 the network was trained at; sizes 1 % off move
+    #: every box by a few pixels (404x303: PETS recall -9 to -19 points; benchmarks/README.md
+    #: "A second detector"), so use a measured size.
     ssd_input: tuple[int, int] = (400, 300)
-    #: Person probability a box needs (ours: 0.18, measured in benchmarks/README.md "A second
-    #: detector"; the graph's own threshold is 1e-8, leaving the choice to the user).
+    #: Person probability a box needs (ours: 0.18, from the check that chose this network; its
+    #: recall and precision are in benchmarks/README.md "A second detector"; the graph's own
+    #: threshold is 1e-8, which leaves the choice to the user).
     ssd_score: float = 0.18
     #: IoU above which the weaker of two boxes goes: the graph's own non-maximum suppression.
     ssd_nms_iou: float = 0.6

@@ -1,7 +1,8 @@
 """The only place that knows the order of the stages (paper Fig. 1).
 
-source -> motion (4.1) -> people (3.2) -> matching (3.2) -> activeness filter + roles (4.2, 6.6)
--> leader tracker and heading (5) -> FrameResult -> writers.
+source -> motion (4.1) -> people (3.2; or SSD, ``detector.kind``: groupleader.detectors)
+-> matching (3.2) -> activeness filter + roles (4.2, 6.6) -> leader tracker and heading (5)
+-> FrameResult -> writers.
 
 Speed options (``PipelineParams``; ours, not in the paper): the detection strategy
 (``groupleader.detect_strategy``) runs HOG on every frame, or on every k-th frame with Lucas-Kanade
