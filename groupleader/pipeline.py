@@ -1,7 +1,8 @@
 """The only place that knows the order of the stages (paper Fig. 1).
 
-source -> motion (4.1) -> people (3.2) -> matching (3.2) -> activeness filter + roles (4.2, 6.6)
--> leader tracker and heading (5) -> FrameResult -> writers.
+source -> motion (4.1) -> people (3.2; or SSD, ``detector.kind``: groupleader.detectors)
+-> matching (3.2) -> activeness filter + roles (4.2, 6.6) -> leader tracker and heading (5)
+-> FrameResult -> writers.
 
 Speed options (``PipelineParams``; ours, not in the paper): the detection strategy
 (``groupleader.detect_strategy``) runs HOG on every frame, or on every k-th frame with Lucas-Kanade
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from groupleader import detectors
 from groupleader.detect_strategy import make_strategy
 from groupleader.errors import GroupleaderError
 from groupleader.motion import MotionDetector, box_motion
@@ -91,6 +93,23 @@ def _calibrate(frames: Iterator[Frame], people: PeopleDetector, params: AnalyzeP
     return itertools.chain(opening, frames)
 
 
+def _choose_detector(frames: Iterator[Frame], params: AnalyzeParams, make_hog, clock: _Clock,
+                     resolved: dict | None):
+    """``detector.kind = auto``: SSD on the opening frames picks the detector for the whole video
+    (``groupleader.detectors.choose``), before anything runs. Returns the frames, opening ones
+    included, and the detector."""
+    from groupleader.ssd import SSDDetector
+
+    opening = list(itertools.islice(frames, max(1, params.detector.auto_frames)))
+    with clock("hog"):
+        ssd = SSDDetector(params=params.detector)
+        kind = detectors.choose(ssd, [f.image for f in opening], params.detector)
+        people = detectors.build(kind, params.detector, make_hog, ssd=ssd)
+    if resolved is not None:
+        resolved["detector.kind"] = kind
+    return itertools.chain(opening, frames), people
+
+
 def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
         stage_times: dict[str, float] | None = None, resolved: dict | None = None) -> Iterator[FrameResult]:
     """Run every stage over ``frames``; yields one FrameResult per frame, in order.
@@ -109,7 +128,11 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     sched = params.pipeline
     clock = _Clock(stage_times)
     motion = MotionDetector(params=params.motion)
-    people = PeopleDetector(params=params.hog)
+    def make_hog():
+        return PeopleDetector(params=params.hog)
+
+    kind = params.detector.kind
+    people = None if kind == "auto" else detectors.build(kind, params.detector, make_hog)
     matcher = make_tracker(matching=params.matching, tracking=params.tracking, role_mode=params.roles.mode)
     activeness = ActivenessFilter(params=params.roles)
     roles = make_role_logic(params.roles)
@@ -157,7 +180,9 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     frames = iter(frames)
     if sched.max_side > 0:
         frames = reduce_frames(frames, sched.max_side, resolved)
-    if params.hog.auto_upscale or params.hog.auto_levels:
+    if people is None:
+        frames, people = _choose_detector(frames, params, make_hog, clock, resolved)
+    if (params.hog.auto_upscale or params.hog.auto_levels) and hasattr(people, "calibrate"):
         frames = _calibrate(frames, people, params, clock, resolved)
     strategy = make_strategy(sched, people=people, clock=clock)
     source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
@@ -264,6 +289,10 @@ def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams
         outputs += [("--mcap-out", mcap_out), ("--mcap-out", mcap_out.with_name(mcap_out.name + ".partial"))]
     check_outputs(source_files(src), outputs)
     check_not_inside(source_files(src), out_dir, keep=keep)
+    if params.detector.kind != "hog":  # missing weights: say so before any output is written
+        from groupleader import ssd_weights
+
+        ssd_weights.find(params.detector.ssd_weights)
     with RunLock(out_dir, wait=lock_wait):
         return _analyze_locked(src, out_dir, params=params, render_video=render_video, progress=progress,
                                mcap_out=mcap_out, keep=keep)
