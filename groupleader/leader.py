@@ -82,6 +82,7 @@ class TrackCheck:
         self.uncovered = 0  # frames no person box covered the box
         self.still = 0  # frames uncovered and without change inside the box
         self.since_person = 0  # frames since a person box last covered the box
+        self.low_psr = 0  # consecutive frames with the PSR below its threshold
         self.on_other = 0  # frames on the person a slid leader id now belongs to
         #: The person track the box is checked against: the caller's leader id, or after that id
         #: jumped to someone else, the track of a person box covering the tracked box.
@@ -161,8 +162,10 @@ class TrackCheck:
                 # A person standing where HOG misses him still looks like the leader did.
                 still = appearance(tuple(box)) < p.still_similarity
             self.still = self.still + 1 if still else 0
-        if psr is not None and psr < self.psr_threshold:
-            return "psr"
+        if psr is not None:
+            self.low_psr = self.low_psr + 1 if psr < self.psr_threshold else 0
+            if self.low_psr >= p.psr_frames:
+                return "psr"
         if self.elsewhere >= p.elsewhere_frames:
             return "elsewhere"
         if self.on_other >= p.elsewhere_frames:

@@ -184,7 +184,13 @@ class DSSTParams:
     # pets09-s3mf1 and tud-stadtmitte, 3 keeps PSR's false alarms out (the checks find the failures).
     psr_threshold: float = 3.0
     reinit_iou: float = 0.3  # a given leader box overlapping the tracked one less than this ...
-    reinit_frames: int = 5  # ... on this many consecutive frames re-initialises (0: never)
+    #: ... on this many consecutive frames re-initialises (0: never). 0 (ours: measured in
+    #: benchmarks/README.md "Leader tracker follows its leader"): the paper's 5.1 feeds the tracker
+    #: the first leader box only; a leader box of the same track elsewhere is, with nearest-box
+    #: matching, mostly that id handed to a neighbour (paper mode on pets09-s3mf1 0.150 -> 0.587,
+    #: tud-campus 0.155 -> 0.224 mean IoU with the labelled leader; 5 before). A leader box of
+    #: another track, or the track re-acquired after a loss, still re-initialises.
+    reinit_frames: int = 0
 
 
 @dataclass(frozen=True)
@@ -227,6 +233,11 @@ class LeaderCheckParams:
     #: from 0.143 to 0.275 mean IoU with the labelled leader but drops ours from 0.560 to 0.151
     #: there, where the first leader box was on the wrong person and the id's slide was right.
     follow_role_box: bool = True
+    #: Lost after this many consecutive frames with the PSR below ``DSSTParams.psr_threshold``
+    #: (1: on the first). A passer-by occluding the leader drops the PSR for a frame or two and
+    #: the filter finds him again once he is past (pets09-s3mf1, frames 51-52; ours: measured in
+    #: benchmarks/README.md "Leader tracker follows its leader").
+    psr_frames: int = 2
     #: Lost after this many consecutive frames with no person box covering the tracked box and
     #: fewer than ``still_motion`` of its pixels changed (a box resting on still background).
     still_frames: int = 12  # tuned: 8-20 within 0.6 points of false alarms (benchmarks/README.md)

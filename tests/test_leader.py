@@ -56,13 +56,17 @@ def test_lost_on_low_psr_then_reinitialised_from_next_box():
     lt.update(_frame(1, tex), (100, 100, 24, 40))
     assert lt.update(_frame(2, tex), (100, 100, 24, 40)).source == "tracker"
     assert lt.inits == 1  # an agreeing box while tracking does not reset
-    gone = lt.update(_frame(3), None)  # the leader vanishes from a flat background
+    # The leader vanishes from a flat background: one frame of low PSR is an occlusion's dip
+    # (psr_frames = 2), the second one loses the track.
+    dip = lt.update(_frame(3), None)
+    assert dip.source == "tracker" and dip.psr < DSSTParams().psr_threshold and lt.reason is None
+    gone = lt.update(_frame(4), None)
     assert gone.lost and gone.source == "lost" and gone.box is None and gone.heading is None
     assert lt.reason == "psr"
-    assert lt.update(_frame(4), None).source == "lost"  # sticky without a box
-    back = lt.update(_frame(5, tex, x=200, y=150), (200, 150, 24, 40))
+    assert lt.update(_frame(5), None).source == "lost"  # sticky without a box
+    back = lt.update(_frame(6, tex, x=200, y=150), (200, 150, 24, 40))
     assert back.source == "detection" and back.box == (200.0, 150.0, 24.0, 40.0) and lt.inits == 2
-    follow = lt.update(_frame(6, tex, x=202, y=150), None)
+    follow = lt.update(_frame(7, tex, x=202, y=150), None)
     assert follow.source == "tracker" and abs(follow.box[0] + follow.box[2] / 2 - 214) < 1.5
 
 
@@ -100,6 +104,19 @@ def test_leader_id_slid_onto_someone_unlike_keeps_the_tracker():
     default.update(_frame(1, tex), (100, 100, 24, 40), track_id=3)
     default.update(_two(2, tex, other), far, track_id=3)
     assert default.update(_two(3, tex, other), far, track_id=3).source == "detection"
+
+
+def test_by_default_the_same_track_elsewhere_never_pulls_the_tracker():
+    """Paper 5.1 feeds the tracker the first leader box only (reinit_frames = 0): the role logic's
+    box of the same track away from the tracked one, however long, leaves the tracker on its
+    person; a leader box of another track still re-initialises (next test)."""
+    tex = _texture(2)
+    lt = LeaderTracker()
+    lt.update(_frame(1, tex), (100, 100, 24, 40), track_id=3)
+    for k in range(2, 12):
+        state = lt.update(_two(k, tex, _texture(11)), (10, 10, 24, 40), track_id=3)
+        assert state.source == "tracker" and abs(state.box[0] - 100) < 1.5
+    assert lt.inits == 1
 
 
 def test_new_leader_track_reinitialises_at_once():
@@ -155,6 +172,14 @@ def test_box_left_on_still_background_is_lost_then_reacquired():
     assert state.source == "detection" and state.box == (60.0, 120.0, 30.0, 60.0) and state.track_id == 4
     state = step(k + 1, (72, 122), None, _dets((62, 120, 30, 60), ids=[4]))
     assert state.source == "tracker" and abs(state.box[0] - 62) < 2
+
+
+def test_psr_counts_consecutive_low_frames_only():
+    tc = TrackCheck(params=LeaderCheckParams(psr_frames=3), psr_threshold=5.0)
+    box = (100, 100, 24, 40)
+    # low, low, high resets the count; then three lows in a row: lost on the third.
+    assert [tc.update(box, v) for v in (4.0, 4.9, 5.0, 1.0, 2.0, 3.0)] == [None] * 5 + ["psr"]
+    assert TrackCheck(params=LeaderCheckParams(psr_frames=1), psr_threshold=5.0).update(box, 4.9) == "psr"
 
 
 def test_leader_track_seen_elsewhere_is_lost():
