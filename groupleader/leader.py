@@ -193,6 +193,9 @@ class LeaderTracker:
         self._has_leader = False  # the role logic has a leader
         self._gap = 0  # consecutive frames without a leader box
         self._disagree = 0
+        self._last: DSSTTracker | None = None  # the filter that was lost, and its last box
+        self._last_box: Box | None = None
+        self._lost_frames = 0
         #: How many times the tracker was (re-)initialised, the first included.
         self.inits = 0
         #: Why the track was last marked lost (a TrackCheck reason), or None.
@@ -227,8 +230,38 @@ class LeaderTracker:
         return False
 
     def _stop(self) -> None:
+        if self._tracker is not None:
+            self._last, self._last_box, self._lost_frames = self._tracker, self._tracker.box, 0
         self._tracker = None
         self._heading.reset()
+
+    def _recover(self, frame: Frame, detections: Detections | None) -> LeaderState | None:
+        """Lost, and the role logic's leader box is none or refused: re-initialise from the person
+        box near where the track was lost that looks most like the leader did on the first frame,
+        if it looks enough like him (``recover_similarity``); None otherwise."""
+        p = self.check_params
+        self._lost_frames += 1
+        if p.recover_similarity is None or self._last is None or detections is None or not len(detections):
+            return None
+        x, y, w, h = self._last_box
+        reach = p.recover_heights * h * (1.0 + 0.1 * self._lost_frames)  # a walker: < 0.1 heights a frame
+        centres = detections.xywh[:, :2] + detections.xywh[:, 2:] / 2.0
+        near = np.hypot(*(centres - (x + w / 2.0, y + h / 2.0)).T) <= reach
+        best, best_k = p.recover_similarity, None
+        for k in np.flatnonzero(near):
+            look = self._last.similarity(frame.image, tuple(map(float, detections.xywh[k])))
+            if look >= best:
+                best, best_k = look, int(k)
+        if best_k is None:
+            return None
+        switched = set(self._check.switched)
+        box = tuple(map(float, detections.xywh[best_k]))
+        psr = self._init(frame.image, box)
+        tid = int(detections.track_ids[best_k])
+        # The ids that slid off the leader still did, but the one he is seen under now is his.
+        self._check.switched |= switched - {tid}
+        return LeaderState(box=box, psr=float(psr), lost=False, source=DETECTION,
+                           track_id=tid if tid >= 0 else None)
 
     def update(self, frame: Frame, leader_box: Box | None, *, track_id: int | None = None,
                detections: Detections | None = None, mask: np.ndarray | None = None) -> LeaderState:
@@ -266,11 +299,13 @@ class LeaderTracker:
         if leader_box is not None and track_id is not None and track_id in switched and (
                 self._tracker is None):
             # Lost, and the role logic's leader box belongs to the id that slid onto someone else.
-            return LeaderState(box=None, psr=None, lost=True, source=LOST, track_id=None)
+            return self._recover(frame, detections) or LeaderState(box=None, psr=None, lost=True, source=LOST,
+                                                                   track_id=None)
         if leader_box is not None and self._tracker is None:
             psr, box, source = self._init(frame.image, leader_box), leader_box, DETECTION
         elif self._tracker is None:  # lost, the leader not seen yet
-            return LeaderState(box=None, psr=None, lost=True, source=LOST, track_id=self._track_id)
+            return self._recover(frame, detections) or LeaderState(box=None, psr=None, lost=True, source=LOST,
+                                                                   track_id=self._track_id)
         else:
             box, psr = self._tracker.update(frame.image)
             if leader_box is not None and track_id is not None and track_id in switched:
@@ -301,6 +336,7 @@ class LeaderTracker:
                 if leader_box is not None and track_id not in switched:  # re-acquired from it
                     psr, box, source = self._init(frame.image, leader_box), leader_box, DETECTION
                 else:
+                    self._lost_frames = -1  # the frame it was lost on: not searched
                     return LeaderState(box=None, psr=None, lost=True, source=LOST, track_id=self._track_id)
         else:
             self._check.update(box, None, boxes=boxes, track_ids=ids, leader_id=self._track_id, mask=mask)

@@ -228,16 +228,27 @@ class LeaderCheckParams:
     #: flags on frames where the tracker is on its person (benchmarks/tracker.py).
     appearance_ratio: float = 1.0
     #: Re-acquire from the role logic's leader box even when the checks say its id slid onto
-    #: someone else (True, default: the role logic decides who leads; the checks only decide
-    #: whether the tracked box is still on that person). False lifts paper mode on pets09-s3mf1
-    #: from 0.143 to 0.275 mean IoU with the labelled leader but drops ours from 0.560 to 0.151
-    #: there, where the first leader box was on the wrong person and the id's slide was right.
-    follow_role_box: bool = True
+    #: someone else (True: the role logic decides who leads; the checks only decide whether the
+    #: tracked box is still on that person). False (ours: measured in benchmarks/README.md
+    #: "Leader tracker follows its leader", with ``recover_similarity``): a slid id's box is
+    #: refused and the lost track is picked up from the person box that looks like the leader;
+    #: paper mode on pets09-s3mf1 0.275 -> 0.637 mean IoU with the labelled leader, ours there
+    #: unchanged (0.765): the person tracker's ids stay on their people, so nothing is refused.
+    follow_role_box: bool = False
     #: Lost after this many consecutive frames with the PSR below ``DSSTParams.psr_threshold``
-    #: (1: on the first). A passer-by occluding the leader drops the PSR for a frame or two and
-    #: the filter finds him again once he is past (pets09-s3mf1, frames 51-52; ours: measured in
-    #: benchmarks/README.md "Leader tracker follows its leader").
-    psr_frames: int = 2
+    #: (1: on the first). 2 rides out the one-frame dip of an occluding passer-by in paper mode
+    #: on pets09-s3mf1 (0.275 -> 0.587) but keeps `ours` there on a neighbour for 45 frames after
+    #: a one-frame dip that was a real loss (0.765 -> 0.439; benchmarks/README.md "Leader tracker
+    #: follows its leader"): 1, and the lost track is recovered instead (``recover_similarity``).
+    psr_frames: int = 1
+    #: While lost, with no leader box of the role logic to re-acquire from (or only one whose id
+    #: slid onto someone else), a person box near where the track was lost that looks at least
+    #: this much like the leader did on the first frame (DSSTTracker.similarity) re-initialises
+    #: the tracker (the paper's 5.1 tracker keeps following its leader once chosen). None: off.
+    recover_similarity: float | None = 0.3  # ours: benchmarks/README.md "Leader tracker follows its leader"
+    #: ... searched within this many box heights of the last tracked box, growing by a tenth of
+    #: that per lost frame (a walker moves < 0.1 heights a frame).
+    recover_heights: float = 1.0
     #: Lost after this many consecutive frames with no person box covering the tracked box and
     #: fewer than ``still_motion`` of its pixels changed (a box resting on still background).
     still_frames: int = 12  # tuned: 8-20 within 0.6 points of false alarms (benchmarks/README.md)

@@ -56,17 +56,13 @@ def test_lost_on_low_psr_then_reinitialised_from_next_box():
     lt.update(_frame(1, tex), (100, 100, 24, 40))
     assert lt.update(_frame(2, tex), (100, 100, 24, 40)).source == "tracker"
     assert lt.inits == 1  # an agreeing box while tracking does not reset
-    # The leader vanishes from a flat background: one frame of low PSR is an occlusion's dip
-    # (psr_frames = 2), the second one loses the track.
-    dip = lt.update(_frame(3), None)
-    assert dip.source == "tracker" and dip.psr < DSSTParams().psr_threshold and lt.reason is None
-    gone = lt.update(_frame(4), None)
+    gone = lt.update(_frame(3), None)  # the leader vanishes from a flat background
     assert gone.lost and gone.source == "lost" and gone.box is None and gone.heading is None
     assert lt.reason == "psr"
-    assert lt.update(_frame(5), None).source == "lost"  # sticky without a box
-    back = lt.update(_frame(6, tex, x=200, y=150), (200, 150, 24, 40))
+    assert lt.update(_frame(4), None).source == "lost"  # sticky without a box
+    back = lt.update(_frame(5, tex, x=200, y=150), (200, 150, 24, 40))
     assert back.source == "detection" and back.box == (200.0, 150.0, 24.0, 40.0) and lt.inits == 2
-    follow = lt.update(_frame(7, tex, x=202, y=150), None)
+    follow = lt.update(_frame(6, tex, x=202, y=150), None)
     assert follow.source == "tracker" and abs(follow.box[0] + follow.box[2] / 2 - 214) < 1.5
 
 
@@ -89,8 +85,8 @@ def test_reinit_after_persistent_disagreement_when_the_box_looks_like_the_leader
 
 def test_leader_id_slid_onto_someone_unlike_keeps_the_tracker():
     """Nearest-box matching hands the leader's id to a neighbour who looks different: the tracker
-    stays on the leader and the id stops counting as the leader's (``follow_role_box`` off; by
-    default the role logic's box wins)."""
+    stays on the leader and the id stops counting as the leader's (``follow_role_box`` off, the
+    default; with it on the role logic's box wins)."""
     tex, other = _texture(2), _texture(11)
     lt = LeaderTracker(dsst=DSSTParams(reinit_frames=2, reinit_iou=0.3),
                        check=LeaderCheckParams(appearance_ratio=1.0, follow_role_box=False))
@@ -100,7 +96,8 @@ def test_leader_id_slid_onto_someone_unlike_keeps_the_tracker():
         state = lt.update(_two(k, tex, other), far, track_id=3)
         assert state.source == "tracker" and abs(state.box[0] - 100) < 1.5 and lt.inits == 1
     assert state.track_id is None  # the leader's person box is unknown now
-    default = LeaderTracker(dsst=DSSTParams(reinit_frames=2, reinit_iou=0.3))
+    default = LeaderTracker(dsst=DSSTParams(reinit_frames=2, reinit_iou=0.3),
+                            check=LeaderCheckParams(follow_role_box=True))
     default.update(_frame(1, tex), (100, 100, 24, 40), track_id=3)
     default.update(_two(2, tex, other), far, track_id=3)
     assert default.update(_two(3, tex, other), far, track_id=3).source == "detection"
