@@ -791,7 +791,9 @@ class AnalyzeParams:
                 raise KeyError(f"unknown parameter {key!r}; {stage_name} has: {', '.join(fields)}")
             current = getattr(stage, field_name)
             try:
-                coerced = _coerce(value, current)
+                # A field that may be None (off) takes "none" whatever its default is.
+                optional = current is not None and "None" in str(fields[field_name].type)
+                coerced = None if optional and value in (None, "none", "None") else _coerce(value, current)
             except (ValueError, TypeError, OverflowError):
                 kind = "a number" if current is None else type(current).__name__
                 raise ValueError(f"{key} must be {'an' if kind == 'int' else 'a'} {kind}, got {value!r}") from None

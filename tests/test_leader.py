@@ -116,6 +116,28 @@ def test_by_default_the_same_track_elsewhere_never_pulls_the_tracker():
     assert lt.inits == 1
 
 
+def test_lost_track_recovered_from_the_person_box_that_looks_like_the_leader():
+    """Lost (PSR) with no leader box to re-acquire from: of the person boxes near where the track
+    was lost, the one that looks like the leader did on the first frame re-initialises it; a
+    person who looks different, or one too far away, does not."""
+    tex, other = _texture(4), _texture(12)
+
+    def run(check):
+        lt = LeaderTracker(check=check)
+        lt.update(_frame(1, tex), (100, 100, 24, 40), track_id=3)
+        assert lt.update(_frame(2), None, detections=Detections.empty()).source == "lost"  # gone: flat frame
+        frame = _two(3, other, tex, far=(130, 100))  # someone unlike him where he was, he a bit right
+        frame.image[100:140, 100:124] = other
+        dets = _dets((100, 100, 24, 40), (130, 100, 24, 40), ids=[8, 5], roles=[MEMBER, MEMBER])
+        return lt, lt.update(frame, None, detections=dets)
+
+    lt, state = run(LeaderCheckParams(recover_similarity=0.3))
+    assert state.source == "detection" and state.box == (130.0, 100.0, 24.0, 40.0) and state.track_id == 5
+    assert lt.inits == 2
+    assert run(LeaderCheckParams(recover_similarity=None))[1].source == "lost"
+    assert run(LeaderCheckParams(recover_similarity=0.3, recover_heights=0.1))[1].source == "lost"  # out of reach
+
+
 def test_new_leader_track_reinitialises_at_once():
     tex = _texture(3)
     lt = LeaderTracker()
@@ -288,3 +310,13 @@ def test_no_leader_run_writes_none_rows(tmp_path):
     lines = (out / "leader.csv").read_text().splitlines()
     assert lines[0] == "frame,source,track_id,x,y,w,h,psr,lost,heading_dx,heading_dy,magnitude"
     assert lines[1:] == [f"{k},none,-1,,,,,,0,,," for k in range(1, 7)]
+
+
+def test_optional_check_fields_can_be_switched_off_from_the_command_line():
+    from groupleader.params import AnalyzeParams
+
+    check = AnalyzeParams().with_overrides({"leader.recover_similarity": "none", "leader.jump_heights": "None"}).leader
+    assert check.recover_similarity is None and check.jump_heights is None
+    assert AnalyzeParams().with_overrides({"leader.recover_similarity": "0.45"}).leader.recover_similarity == 0.45
+    with pytest.raises(ValueError):  # a field that is never None keeps refusing it
+        AnalyzeParams().with_overrides({"leader.still_frames": "none"})
