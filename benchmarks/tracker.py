@@ -37,7 +37,7 @@ from groupleader.dsst import DSSTTracker
 from groupleader.leader import TrackCheck
 from groupleader.matching import Matcher
 from groupleader.motion import MotionDetector, box_motion
-from groupleader.params import DSSTParams, LeaderCheckParams
+from groupleader.params import AnalyzeParams, DSSTParams, LeaderCheckParams
 from groupleader.sources import open_source
 from groupleader.types import Detections
 
@@ -142,6 +142,7 @@ def run_sequence(folder: Path, source: str, *, min_length: int, params: DSSTPara
 
     runs = gt_runs(folder / "gt" / "gt.txt", count_frames(folder, source), min_length)
     people, masks, shape = evidence(folder, source, cache, run)
+    person_tracker = run is not None and evidence_from_person_tracker(run)
     starts = defaultdict(list)
     for k, run in enumerate(runs):
         starts[min(run)].append(k)
@@ -165,14 +166,15 @@ def run_sequence(folder: Path, source: str, *, min_length: int, params: DSSTPara
             share = None if mask is None else float(box_motion(mask, np.array([box]))[0])
             # Appearance of the tracked box and of every person box well away from it (the only
             # ones the check may ask about), kept with the rest so thresholds can be replayed.
-            looks = {tuple(map(float, box)): ours.similarity(img, box)}
+            looks = {tuple(map(float, box)): ours.similarity(img, box), "likeness": ours.likeness(img, box)}
             for b in boxes:
                 if iou(b, box) < 0.1:
                     looks[tuple(map(float, b))] = ours.similarity(img, b)
             out["ours"]["evidence"].append((k, box, confidence, boxes, ids, leader_id, share, looks))
             out["ours"]["flag"].append(checker.update(box, confidence, boxes=boxes, track_ids=ids,
                                                       leader_id=leader_id, motion=share,
-                                                      appearance=lambda b, looks=looks: looks[tuple(map(float, b))]))
+                                                      appearance=lambda b, looks=looks: looks[tuple(map(float, b))],
+                                                      likeness=lambda b, looks=looks: looks["likeness"]))
             out["ours"]["err"].append(centre_error(box, gt))
             if theirs is not None:
                 t0 = time.perf_counter()
@@ -197,9 +199,20 @@ def run_sequence(folder: Path, source: str, *, min_length: int, params: DSSTPara
                 overlap = [iou(b, (x, y, w, h)) for b in boxes]
                 if max(overlap) >= 0.5:
                     leader_id = int(ids[int(np.argmax(overlap))])
-            checker = TrackCheck(params=check, psr_threshold=params.psr_threshold)
+            checker = TrackCheck(params=check, psr_threshold=params.psr_threshold, person_tracker=person_tracker)
             active[k] = (runs[k], ours, theirs, checker, leader_id)
+    out["ours"]["person_tracker"] = person_tracker
     return len(runs), out
+
+
+def evidence_from_person_tracker(run: Path) -> bool:
+    """Did the run folder's track ids come from the Kalman person tracker (its params.json)?"""
+    import json  # noqa: PLC0415
+
+    from groupleader.tracking import tracker_kind  # noqa: PLC0415
+
+    params = AnalyzeParams.from_dict(json.loads((run / "params.json").read_text())["params"])
+    return tracker_kind(params.matching, params.roles.mode) == "kalman"
 
 
 def metrics(res) -> dict[str, float]:
@@ -225,10 +238,13 @@ TUNED_ON = ("pets09-s3mf1", "tud-stadtmitte")
 def replay(res, check: LeaderCheckParams, psr_threshold: float) -> list:
     """The check's per-frame verdicts again from the kept evidence, with other thresholds."""
     checkers, flags = {}, []
+    person_tracker = res.get("person_tracker", False)
     for k, box, confidence, boxes, ids, leader_id, share, looks in res["evidence"]:
-        checker = checkers.setdefault(k, TrackCheck(params=check, psr_threshold=psr_threshold))
+        checker = checkers.setdefault(k, TrackCheck(params=check, psr_threshold=psr_threshold,
+                                                    person_tracker=person_tracker))
         flags.append(checker.update(box, confidence, boxes=boxes, track_ids=ids, leader_id=leader_id, motion=share,
-                                    appearance=lambda b, looks=looks: looks[tuple(map(float, b))]))
+                                    appearance=lambda b, looks=looks: looks[tuple(map(float, b))],
+                                    likeness=(lambda b, looks=looks: looks["likeness"]) if "likeness" in looks else None))
     return flags
 
 
@@ -332,8 +348,8 @@ def main(argv=None) -> int:
     check_overrides = {}
     for item in args.check:
         key, value = item.split("=", 1)
-        check_overrides[key] = type(getattr(LeaderCheckParams(), key))(value)
-    check = LeaderCheckParams(**check_overrides)
+        check_overrides[f"leader.{key}"] = value
+    check = AnalyzeParams().with_overrides(check_overrides).leader  # the CLI's coercion ("none": off)
     if args.replay:
         import pickle  # noqa: PLC0415
 
@@ -364,10 +380,12 @@ def main(argv=None) -> int:
         total_tracks += n_tracks
         for who in res:
             for key, vals in res[who].items():
+                if key == "person_tracker":
+                    continue
                 if key == "evidence":  # track numbers restart in every sequence
                     vals = [((name, e[0]), *e[1:]) for e in vals]
                 pooled[who][key].extend(vals)
-        dumped[name] = {key: res["ours"][key] for key in ("iou", "psr", "evidence", "flag")}
+        dumped[name] = {key: res["ours"][key] for key in ("iou", "psr", "evidence", "flag", "person_tracker")}
         parts.append(table(name, n_tracks, {w: metrics(r) for w, r in res.items()}))
         detect_parts.append(detector_table(name, detector_scores(res["ours"], params.psr_threshold)))
         print(parts[-1], detect_parts[-1], sep="\n", flush=True)

@@ -214,6 +214,11 @@ class DSSTTracker:
         self._fy = np.fft.fftfreq(ch, 1.0 / ch)  # integer frequencies, for the shift ramps
         self._fx = np.arange(cw // 2 + 1)
         self._exclude = max(1, int(round(2.5 * sigma)))
+        # The target's own cells in the chip (the padding's background left out), for likeness().
+        self._target_mask = np.zeros((ch, cw), np.float32)
+        tw, th = (max(1, int(round(v))) for v in target_cells)
+        x0, y0 = (cw - min(tw, cw)) // 2, (ch - min(th, ch)) // 2
+        self._target_mask[y0 : y0 + min(th, ch), x0 : x0 + min(tw, cw)] = 1.0
         # Scale samples: factors a^n, n = -(S-1)/2 .. (S-1)/2, each resized to the scale model.
         n = p.n_scales
         self._scale_exps = np.arange(n) - (n - 1) / 2.0
@@ -229,7 +234,7 @@ class DSSTTracker:
         self._scale_window = np.hanning(n + 2)[1:-1].astype(np.float32)
 
     # --- features --------------------------------------------------------------------------
-    def _translation_features(self, image, cx, cy, scale):
+    def _translation_features(self, image, cx, cy, scale, mask=None):
         """FFT of the windowed features of the padded patch: (C, ch, cw // 2 + 1) complex.
 
         With ``color_weight`` > 0 (and a BGR image) the patch is converted to CIE Lab: HOG and
@@ -247,7 +252,7 @@ class DSSTTracker:
             patch = lab[:, :, 0] * 0.01
             extra = (lab[:, :, 1:].transpose(2, 0, 1) * (p.color_weight / 100.0))[None]
         feats = cell_features(patch[None], cell_size=p.cell_size, n_orientations=p.n_orientations, extra=extra)[0]
-        return np.fft.rfft2(feats * self._window), frame
+        return np.fft.rfft2(feats * (self._window if mask is None else self._window * mask)), frame
 
     def _scale_features(self, image, cx, cy, scale):
         """FFT over scales of the S scale samples' features: (S, d) complex (Danelljan 2014 s.3.2).
@@ -304,6 +309,7 @@ class DSSTTracker:
         self._As = np.conj(self._Gs)[:, None] * Fs
         self._Bs = (Fs.real**2 + Fs.imag**2).sum(axis=1)
         self._ready = True
+        self._peak0_target = max(self._first_look(image, box, self._target_mask), 1e-12)
 
     def update(self, image: np.ndarray) -> tuple[Box, float]:
         """Track into ``image`` (H, W, 3) uint8 BGR. Returns ((x, y, w, h), PSR).
@@ -354,13 +360,26 @@ class DSSTTracker:
         1 for the same appearance, near 0 for an unlike one). The current scale is used."""
         if not self._ready:
             raise RuntimeError("DSSTTracker.similarity() called before init()")
+        return self._first_look(image, box, None) / self._peak0
+
+    def likeness(self, image: np.ndarray, box: Box) -> float:
+        """As :meth:`similarity`, on the box's own cells only: the padding around the target
+        (background, which stays put when the target walks off and leaves the box behind) is
+        masked out of the patch. About 1 for the target as first seen; the box left on the
+        background its target stood in front of scores lower here than in ``similarity``."""
+        if not self._ready:
+            raise RuntimeError("DSSTTracker.likeness() called before init()")
+        return self._first_look(image, box, self._target_mask) / self._peak0_target
+
+    def _first_look(self, image: np.ndarray, box: Box, mask: np.ndarray | None) -> float:
+        """Peak of the first frame's filter on the patch around ``box`` (features times
+        ``mask``), within the Gaussian target's reach of the box centre."""
         x, y, w, h = (float(v) for v in box)
-        Z, _ = self._translation_features(image, x + w / 2.0, y + h / 2.0, self._scale)
+        Z, _ = self._translation_features(image, x + w / 2.0, y + h / 2.0, self._scale, mask=mask)
         ch, cw = self._window.shape
         resp = np.fft.irfft2((np.conj(self._A0) * Z).sum(axis=0) / (self._B0 + self.params.regularization), s=(ch, cw))
         reach = np.arange(-self._exclude, self._exclude + 1)
-        near = resp[np.ix_(reach % ch, reach % cw)]
-        return float(near.max()) / self._peak0
+        return float(resp[np.ix_(reach % ch, reach % cw)].max())
 
     def _ramp(self, dy: float, dx: float) -> np.ndarray:
         """Fourier phase ramp moving the desired response by (dy, dx) cells (rfft2 layout)."""

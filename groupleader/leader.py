@@ -72,9 +72,13 @@ class TrackCheck:
     agreement; :meth:`reset` after a (re-)initialisation.
     """
 
-    def __init__(self, *, params: LeaderCheckParams = LeaderCheckParams(), psr_threshold: float = 5.0):
+    def __init__(self, *, params: LeaderCheckParams = LeaderCheckParams(), psr_threshold: float = 5.0,
+                 person_tracker: bool = False):
         self.params = params
         self.psr_threshold = psr_threshold
+        # The person tracker's ids jump only when it re-identifies someone (the same person), so
+        # a jump is evidence of a slid id only with the nearest-box matcher.
+        self.jump_heights = None if person_tracker else params.jump_heights
         self.reset()
 
     def reset(self) -> None:
@@ -83,6 +87,8 @@ class TrackCheck:
         self.still = 0  # frames uncovered and without change inside the box
         self.since_person = 0  # frames since a person box last covered the box
         self.low_psr = 0  # consecutive frames with the PSR below its threshold
+        #: Pixels inside the box have changed since the (re-)initialisation: it held a person once.
+        self.moved = False
         self.on_other = 0  # frames on the person a slid leader id now belongs to
         #: The person track the box is checked against: the caller's leader id, or after that id
         #: jumped to someone else, the track of a person box covering the tracked box.
@@ -107,7 +113,7 @@ class TrackCheck:
             if self._own_box is not None:
                 c0 = self._own_box[:2] + self._own_box[2:] / 2.0
                 c1 = box[:2] + box[2:] / 2.0
-                if p.jump_heights is not None and float(np.hypot(*(c1 - c0))) > p.jump_heights * max(
+                if self.jump_heights is not None and float(np.hypot(*(c1 - c0))) > self.jump_heights * max(
                         float(self._own_box[3]), float(box[3])):
                     self.switched.add(int(self.own_id))
                     self.own_id, self._own_box, own = None, None, np.zeros(len(boxes), bool)
@@ -128,7 +134,7 @@ class TrackCheck:
     def update(self, box: Box, psr: float | None, *, boxes: np.ndarray | None = None,
                track_ids: np.ndarray | None = None, leader_id: int | None = None,
                mask: np.ndarray | None = None, motion: float | None = None,
-               appearance=None) -> str | None:
+               appearance=None, likeness=None) -> str | None:
         """One frame's verdict. box: the tracked (x, y, w, h); psr: its confidence (None: not
         checked); boxes: (N, 4) person boxes of the frame with track_ids (N,); leader_id: the
         leader's person track; mask: (H, W) motion mask (nonzero = changed), None when unknown,
@@ -137,6 +143,8 @@ class TrackCheck:
         the start (``DSSTTracker.similarity``); with it, the leader's track seen elsewhere wins
         only if its box looks at least ``appearance_ratio`` as much like the target as the tracked
         box, else its id is taken to have slid onto a neighbour (:attr:`switched`).
+        likeness: as ``appearance`` on the box's own cells only (``DSSTTracker.likeness``), for
+        the ``uncovered_similarity`` / ``still_similarity`` gates; None: ``appearance`` is used.
         Evidence that is None is not used (nor counted against the box)."""
         p = self.params
         box_arr = np.asarray(box, float).reshape(1, 4)
@@ -144,8 +152,20 @@ class TrackCheck:
             boxes = np.asarray(boxes, float).reshape(-1, 4)
             ious = iou_matrix(box_arr, boxes)[0] if len(boxes) else np.zeros(0)
             covered = bool((ious >= p.person_iou).any())
-            self.uncovered = 0 if covered else self.uncovered + 1
             self.since_person = 0 if covered else self.since_person + 1
+            looks = None  # the tracked box's likeness to the leader as first seen, when asked
+            if motion is None and mask is not None:
+                motion = float(box_motion(mask, box_arr)[0])
+            self.moved = self.moved or (motion is not None and motion >= p.still_motion)
+            like = likeness if likeness is not None else appearance
+            # Only a box that ever held something moving: one started on a false positive (a
+            # bare wall) looks like itself for ever.
+            if not covered and self.moved and like is not None and min(p.uncovered_similarity,
+                                                                        p.still_similarity) < 1.0:
+                looks = like(tuple(box))
+            # A person HOG misses (small, far, standing) still looks like the leader did.
+            unlike = looks is None or looks < p.uncovered_similarity
+            self.uncovered = 0 if covered or not unlike else self.uncovered + 1
             if track_ids is not None:
                 own = self._follow_own(boxes, np.asarray(track_ids), ious, leader_id)
                 if own is not None:
@@ -155,12 +175,10 @@ class TrackCheck:
                         if appearance(tuple(self._own_box)) < p.appearance_ratio * appearance(tuple(box)):
                             self.switched.add(int(self.own_id))
                             self.own_id, self._own_box, self.elsewhere = None, None, 0
-            if motion is None and mask is not None:
-                motion = float(box_motion(mask, box_arr)[0])
             still = not covered and motion is not None and motion < p.still_motion
-            if still and appearance is not None and p.still_similarity < 1.0:
+            if still and looks is not None and p.still_similarity < 1.0:
                 # A person standing where HOG misses him still looks like the leader did.
-                still = appearance(tuple(box)) < p.still_similarity
+                still = looks < p.still_similarity
             self.still = self.still + 1 if still else 0
         if psr is not None:
             self.low_psr = self.low_psr + 1 if psr < self.psr_threshold else 0
@@ -172,7 +190,8 @@ class TrackCheck:
             return "other"
         if self.still >= p.still_frames:
             return "still"
-        if self.uncovered >= p.uncovered_frames:
+        if self.uncovered >= p.uncovered_frames or (
+                p.uncovered_max_frames is not None and self.since_person >= p.uncovered_max_frames):
             return "uncovered"
         return None
 
@@ -181,13 +200,15 @@ class LeaderTracker:
     """Per-frame leader tracking (paper 5.1) with integrity checks, and heading (paper 5.2)."""
 
     def __init__(self, *, dsst: DSSTParams = DSSTParams(), heading: HeadingParams = HeadingParams(),
-                 check: LeaderCheckParams = LeaderCheckParams()):
+                 check: LeaderCheckParams = LeaderCheckParams(), person_tracker: bool = False):
+        """person_tracker: the track ids come from the Kalman person tracker (groupleader.tracking),
+        not the paper's nearest-box matcher (``jump_heights`` then does not apply)."""
         self.dsst_params = dsst
         self.heading_params = heading
         self.check_params = check
         self._tracker: DSSTTracker | None = None
         self._heading = HeadingEstimator(params=heading)
-        self._check = TrackCheck(params=check, psr_threshold=dsst.psr_threshold)
+        self._check = TrackCheck(params=check, psr_threshold=dsst.psr_threshold, person_tracker=person_tracker)
         self._prev_gray: np.ndarray | None = None
         self._track_id: int | None = None  # the leader's person track
         self._has_leader = False  # the role logic has a leader
@@ -329,7 +350,8 @@ class LeaderTracker:
         if source == TRACKER:
             tracker, image = self._tracker, frame.image
             reason = self._check.update(box, psr, boxes=boxes, track_ids=ids, leader_id=self._track_id, mask=mask,
-                                        appearance=lambda b: tracker.similarity(image, b))
+                                        appearance=lambda b: tracker.similarity(image, b),
+                                        likeness=lambda b: tracker.likeness(image, b))
             if reason is not None:
                 self._stop()
                 self.reason = reason

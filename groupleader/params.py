@@ -217,7 +217,10 @@ class LeaderCheckParams:
     #: between two of its appearances; the id is then no evidence about the leader, and its
     #: leader boxes do not pull the tracker away while the tracker passes its checks. A walker
     #: moves < 0.1 heights a frame; the matcher accepts up to 0.75 (MatchingParams.max_distance).
-    #: None: off.
+    #: None: off. Not applied to the Kalman person tracker's ids (``matching.kind`` kalman, the
+    #: default of ``ours``): they jump only when it re-identifies the same person; on its tracks
+    #: the check raised 153 false alarms on pets09-s2l1 (benchmarks/README.md "Leader tracker
+    #: follows its leader").
     jump_heights: float | None = 0.35
     #: A leader box of the same track away from the tracked box re-acquires the track only if it
     #: looks like the leader did on the first frame (DSSTTracker.similarity) at least this share as
@@ -253,13 +256,25 @@ class LeaderCheckParams:
     #: fewer than ``still_motion`` of its pixels changed (a box resting on still background).
     still_frames: int = 12  # tuned: 8-20 within 0.6 points of false alarms (benchmarks/README.md)
     #: A still, uncovered box counts against the track only while it looks less like the leader
-    #: did on the first frame than this (DSSTTracker.similarity; 1.0: always counts).
-    still_similarity: float = 1.0  # off: 0.4 changes nothing on the tuning pair, and a box started on background looks like itself
+    #: did on the first frame than this (DSSTTracker.likeness, the box's own cells; 1.0: always
+    #: counts). 0.3 (ours: benchmarks/README.md "Leader tracker follows its leader"): where the
+    #: likeness of the frames on the target (10th percentile 0.29 / 0.32) and off it (90th
+    #: percentile 0.39 / 0.34) cross on the tuning pair pets09-s3mf1 / tud-stadtmitte.
+    still_similarity: float = 0.3
     #: Share of the tracked box's pixels the motion mask marks changed below which it is "still".
     still_motion: float = 0.02
+    #: No person box covering the tracked box counts against it (``uncovered_frames``) only
+    #: while the box looks less like the leader did on the first frame than this
+    #: (DSSTTracker.likeness; 1.0: always counts). A small or far person HOG never finds keeps
+    #: the likeness of a person the tracker is on. 0.3: as ``still_similarity``.
+    uncovered_similarity: float = 0.3
     #: Lost after this many consecutive frames with no person box covering the tracked box, moving
     #: pixels or not (HOG misses a walking person for a while; it does not miss one for ever).
     uncovered_frames: int = 50  # tuned (25: +4 points of false alarms on pets09-s3mf1)
+    #: ... and after this many, whatever the box looks like (the likeness gates above bound a
+    #: box that drifted onto background it learned with the leader, beside where he stood).
+    #: None: no bound.
+    uncovered_max_frames: int | None = 100
     #: The role logic has no leader once no box has carried the role ``leader`` for this many
     #: consecutive frames (one heading interval, paper 4.2/5.1), or at once when the leader's
     #: track is seen with another role; the tracker then stops.

@@ -33,7 +33,7 @@ from groupleader.resolution import reduce_frames, to_input_pixels
 from groupleader.roles.common import ActivenessFilter
 from groupleader.schedule import prefetch
 from groupleader.sources import Source, open_source
-from groupleader.tracking import make_tracker
+from groupleader.tracking import make_tracker, tracker_kind
 from groupleader.types import LEADER, Frame, FrameResult
 
 
@@ -117,7 +117,8 @@ def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
     if sched.track_leader:
         from groupleader.leader import LeaderTracker
 
-        leader = LeaderTracker(dsst=params.dsst, heading=params.heading, check=params.leader)
+        leader = LeaderTracker(dsst=params.dsst, heading=params.heading, check=params.leader,
+                               person_tracker=tracker_kind(params.matching, params.roles.mode) == "kalman")
     waiting: dict[int, tuple[Frame, list]] = {}  # frames the role logic has not released yet
     motion_boxes: dict[int, object] = {}
     masks: dict[int, np.ndarray | None] = {}  # motion masks of those frames, for the leader's checks

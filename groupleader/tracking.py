@@ -365,12 +365,17 @@ class PersonTracker:
         return [tuple(map(float, t.box)) for t in sorted(lost, key=lambda t: t.track_id)]
 
 
+def tracker_kind(matching, role_mode: str) -> str:
+    """``matching.kind`` with ``"auto"`` resolved: the paper's matcher for the paper's role
+    logics, ``"kalman"`` (:class:`PersonTracker`) for ``ours``."""
+    if matching.kind == "auto":
+        return "kalman" if role_mode == "ours" else "paper"
+    return matching.kind
+
+
 def make_tracker(*, matching, tracking: TrackingParams, role_mode: str):
-    """The tracker ``matching.kind`` names; ``"auto"``: the paper's matcher for the paper's role
-    logics, :class:`PersonTracker` for ``ours``."""
-    kind = matching.kind
-    if kind == "auto":
-        kind = "kalman" if role_mode == "ours" else "paper"
+    """The tracker ``matching.kind`` names (:func:`tracker_kind`)."""
+    kind = tracker_kind(matching, role_mode)
     if kind == "paper":
         from groupleader.matching import Matcher
 

@@ -169,3 +169,22 @@ def test_colour_channels_track_a_target_grey_cannot_see():
                           for k, f in enumerate(frames[1:], start=1)]
     assert max(errors[DSSTParams().color_weight]) < 1.0
     assert max(errors[0.0]) > 3.0
+
+
+def test_likeness_leaves_the_padding_out():
+    """``likeness`` scores the box's own cells: 1 on the first frame, high on the target moved a
+    little, and, once the target has gone and the box is left on the static background it stood
+    in front of, lower than ``similarity`` (which still sees the learned background around it)."""
+    rng = np.random.default_rng(5)
+    background = cv2.GaussianBlur((rng.random((240, 320, 3)) * 255).astype(np.uint8), (0, 0), 3.0)
+    person = cv2.GaussianBlur((np.random.default_rng(3).random((56, 26, 3)) * 255).astype(np.uint8), (0, 0), 2.0)
+    first = background.copy()
+    first[92:148, 152:178] = person
+    tracker = DSSTTracker()
+    tracker.init(first, (150, 90, 30, 60))
+    assert tracker.likeness(first, (150, 90, 30, 60)) == pytest.approx(1.0)
+    moved = background.copy()
+    moved[92:148, 155:181] = person
+    assert tracker.likeness(moved, (153, 90, 30, 60)) > 0.6
+    box, _ = tracker.update(background)  # the person has gone; the box stays on the background
+    assert tracker.likeness(background, box) < tracker.similarity(background, box) - 0.03
