@@ -18,17 +18,22 @@ Nearest-box matching hands a missed person's id to whoever is nearest, so the le
 evidence only while it stays on the leader: an id whose box jumps (``jump_heights``) or that is
 seen away from the tracked box while looking less like the leader did on the first frame than
 the tracked box does (``DSSTTracker.similarity``, ``appearance_ratio``) stops counting, and a
-tracked box that then sits on that id's new owner is lost (``"other"``). With
-``follow_role_box`` (default) the role logic's leader box still re-acquires the track: it decides
-who leads; the checks decide whether the box is on that person.
+tracked box that then sits on that id's new owner is lost (``"other"``). (The jump test is
+for nearest-box matching only: the Kalman person tracker's ids jump when it re-identifies the
+same person.) A box no person box covers counts against the track only while its own cells look
+unlike the leader as first seen (``DSSTTracker.likeness``): a person HOG misses still looks
+like one.
 
 Any of these marks the track *lost*: no box and no heading are reported, and the DSST stops.
 It is re-acquired from the leader's person box (role ``leader`` on a frame), which re-initialises
-the filter; a leader box of another track id that does not overlap the tracked one (a new
-leader, or the tracker drifted) re-initialises at once, one of the same track after
-``DSSTParams.reinit_frames`` frames of disagreement. When the role logic has no leader (no box
-carried the role for ``leader_gap`` frames, or the leader's track is seen with another role) the
-tracker stops and the state is ``none``. Every re-initialisation restarts the heading intervals,
+the filter (with ``follow_role_box`` off, not when that box's id slid onto someone else; then
+the person box near where the track was lost that looks most like the leader did on his first
+frame may re-initialise it, ``recover_similarity``). A leader box of another track id
+that does not overlap the tracked one (a new leader, or the tracker drifted) re-initialises at
+once; one of the same track only after ``DSSTParams.reinit_frames`` frames of disagreement (0,
+the default: never, as the paper's 5.1 tracker follows its leader once chosen). When the role
+logic has no leader (no box carried the role for ``leader_gap`` frames, or the leader's track is
+seen with another role) the tracker stops and the state is ``none``. Every re-initialisation restarts the heading intervals,
 and the heading is reported only while a person box covers the leader box.
 
 Each frame's :class:`~groupleader.types.LeaderState` says where its box came from (``source``):

@@ -187,7 +187,7 @@ class DSSTParams:
     #: ... on this many consecutive frames re-initialises (0: never). 0 (ours: measured in
     #: benchmarks/README.md "Leader tracker follows its leader"): the paper's 5.1 feeds the tracker
     #: the first leader box only; a leader box of the same track elsewhere is, with nearest-box
-    #: matching, mostly that id handed to a neighbour (paper mode on pets09-s3mf1 0.150 -> 0.587,
+    #: matching, mostly that id handed to a neighbour (paper mode on pets09-s3mf1 0.150 -> 0.275,
     #: tud-campus 0.155 -> 0.224 mean IoU with the labelled leader; 5 before). A leader box of
     #: another track, or the track re-acquired after a loss, still re-initialises.
     reinit_frames: int = 0
@@ -232,12 +232,12 @@ class LeaderCheckParams:
     appearance_ratio: float = 1.0
     #: Re-acquire from the role logic's leader box even when the checks say its id slid onto
     #: someone else (True: the role logic decides who leads; the checks only decide whether the
-    #: tracked box is still on that person). False (ours: measured in benchmarks/README.md
-    #: "Leader tracker follows its leader", with ``recover_similarity``): a slid id's box is
-    #: refused and the lost track is picked up from the person box that looks like the leader;
-    #: paper mode on pets09-s3mf1 0.275 -> 0.637 mean IoU with the labelled leader, ours there
-    #: unchanged (0.765): the person tracker's ids stay on their people, so nothing is refused.
-    follow_role_box: bool = False
+    #: tracked box is still on that person). False refuses a slid id's box; alone it leaves the
+    #: track lost for good (paper mode pets09-s3mf1 0.275 mean IoU with the labelled leader, 46 %
+    #: of the frames reported; ours 0.765 -> 0.343), with ``recover_similarity`` 0.3 it lifts
+    #: paper mode there to 0.637 and keeps ours at 0.765, but 0.25 or 0.4 give 0.275 again
+    #: (benchmarks/README.md "Leader tracker follows its leader"): too narrow to be a default.
+    follow_role_box: bool = True
     #: Lost after this many consecutive frames with the PSR below ``DSSTParams.psr_threshold``
     #: (1: on the first). 2 rides out the one-frame dip of an occluding passer-by in paper mode
     #: on pets09-s3mf1 (0.275 -> 0.587) but keeps `ours` there on a neighbour for 45 frames after
@@ -248,7 +248,7 @@ class LeaderCheckParams:
     #: slid onto someone else), a person box near where the track was lost that looks at least
     #: this much like the leader did on the first frame (DSSTTracker.similarity) re-initialises
     #: the tracker (the paper's 5.1 tracker keeps following its leader once chosen). None: off.
-    recover_similarity: float | None = 0.3  # ours: benchmarks/README.md "Leader tracker follows its leader"
+    recover_similarity: float | None = None  # off: only 0.3 of 0.2-0.5 helped (see follow_role_box)
     #: ... searched within this many box heights of the last tracked box, growing by a tenth of
     #: that per lost frame (a walker moves < 0.1 heights a frame).
     recover_heights: float = 1.0

@@ -85,8 +85,8 @@ def test_reinit_after_persistent_disagreement_when_the_box_looks_like_the_leader
 
 def test_leader_id_slid_onto_someone_unlike_keeps_the_tracker():
     """Nearest-box matching hands the leader's id to a neighbour who looks different: the tracker
-    stays on the leader and the id stops counting as the leader's (``follow_role_box`` off, the
-    default; with it on the role logic's box wins)."""
+    stays on the leader and the id stops counting as the leader's (``follow_role_box`` off; by
+    default the role logic's box wins)."""
     tex, other = _texture(2), _texture(11)
     lt = LeaderTracker(dsst=DSSTParams(reinit_frames=2, reinit_iou=0.3),
                        check=LeaderCheckParams(appearance_ratio=1.0, follow_role_box=False))
@@ -96,8 +96,7 @@ def test_leader_id_slid_onto_someone_unlike_keeps_the_tracker():
         state = lt.update(_two(k, tex, other), far, track_id=3)
         assert state.source == "tracker" and abs(state.box[0] - 100) < 1.5 and lt.inits == 1
     assert state.track_id is None  # the leader's person box is unknown now
-    default = LeaderTracker(dsst=DSSTParams(reinit_frames=2, reinit_iou=0.3),
-                            check=LeaderCheckParams(follow_role_box=True))
+    default = LeaderTracker(dsst=DSSTParams(reinit_frames=2, reinit_iou=0.3))
     default.update(_frame(1, tex), (100, 100, 24, 40), track_id=3)
     default.update(_two(2, tex, other), far, track_id=3)
     assert default.update(_two(3, tex, other), far, track_id=3).source == "detection"
