@@ -242,7 +242,7 @@ class LeaderCheckParams:
     #: (1: on the first). 2 rides out the one-frame dip of an occluding passer-by in paper mode
     #: on pets09-s3mf1 (0.275 -> 0.587) but keeps `ours` there on a neighbour for 45 frames after
     #: a one-frame dip that was a real loss (0.765 -> 0.439; benchmarks/README.md "Leader tracker
-    #: follows its leader"): 1, and the lost track is recovered instead (``recover_similarity``).
+    #: follows its leader"), so 1.
     psr_frames: int = 1
     #: While lost, with no leader box of the role logic to re-acquire from (or only one whose id
     #: slid onto someone else), a person box near where the track was lost that looks at least
