@@ -18,17 +18,22 @@ Nearest-box matching hands a missed person's id to whoever is nearest, so the le
 evidence only while it stays on the leader: an id whose box jumps (``jump_heights``) or that is
 seen away from the tracked box while looking less like the leader did on the first frame than
 the tracked box does (``DSSTTracker.similarity``, ``appearance_ratio``) stops counting, and a
-tracked box that then sits on that id's new owner is lost (``"other"``). With
-``follow_role_box`` (default) the role logic's leader box still re-acquires the track: it decides
-who leads; the checks decide whether the box is on that person.
+tracked box that then sits on that id's new owner is lost (``"other"``). (The jump test is
+for nearest-box matching only: the Kalman person tracker's ids jump when it re-identifies the
+same person.) A box no person box covers counts against the track only while its own cells look
+unlike the leader as first seen (``DSSTTracker.likeness``): a person HOG misses still looks
+like one.
 
 Any of these marks the track *lost*: no box and no heading are reported, and the DSST stops.
 It is re-acquired from the leader's person box (role ``leader`` on a frame), which re-initialises
-the filter; a leader box of another track id that does not overlap the tracked one (a new
-leader, or the tracker drifted) re-initialises at once, one of the same track after
-``DSSTParams.reinit_frames`` frames of disagreement. When the role logic has no leader (no box
-carried the role for ``leader_gap`` frames, or the leader's track is seen with another role) the
-tracker stops and the state is ``none``. Every re-initialisation restarts the heading intervals,
+the filter (with ``follow_role_box`` off, not when that box's id slid onto someone else; then
+the person box near where the track was lost that looks most like the leader did on his first
+frame may re-initialise it, ``recover_similarity``). A leader box of another track id
+that does not overlap the tracked one (a new leader, or the tracker drifted) re-initialises at
+once; one of the same track only after ``DSSTParams.reinit_frames`` frames of disagreement (0,
+the default: never, as the paper's 5.1 tracker follows its leader once chosen). When the role
+logic has no leader (no box carried the role for ``leader_gap`` frames, or the leader's track is
+seen with another role) the tracker stops and the state is ``none``. Every re-initialisation restarts the heading intervals,
 and the heading is reported only while a person box covers the leader box.
 
 Each frame's :class:`~groupleader.types.LeaderState` says where its box came from (``source``):
@@ -72,9 +77,13 @@ class TrackCheck:
     agreement; :meth:`reset` after a (re-)initialisation.
     """
 
-    def __init__(self, *, params: LeaderCheckParams = LeaderCheckParams(), psr_threshold: float = 5.0):
+    def __init__(self, *, params: LeaderCheckParams = LeaderCheckParams(), psr_threshold: float = 5.0,
+                 person_tracker: bool = False):
         self.params = params
         self.psr_threshold = psr_threshold
+        # The person tracker's ids jump only when it re-identifies someone (the same person), so
+        # a jump is evidence of a slid id only with the nearest-box matcher.
+        self.jump_heights = None if person_tracker else params.jump_heights
         self.reset()
 
     def reset(self) -> None:
@@ -82,6 +91,9 @@ class TrackCheck:
         self.uncovered = 0  # frames no person box covered the box
         self.still = 0  # frames uncovered and without change inside the box
         self.since_person = 0  # frames since a person box last covered the box
+        self.low_psr = 0  # consecutive frames with the PSR below its threshold
+        #: Pixels inside the box have changed since the (re-)initialisation: it held a person once.
+        self.moved = False
         self.on_other = 0  # frames on the person a slid leader id now belongs to
         #: The person track the box is checked against: the caller's leader id, or after that id
         #: jumped to someone else, the track of a person box covering the tracked box.
@@ -106,7 +118,7 @@ class TrackCheck:
             if self._own_box is not None:
                 c0 = self._own_box[:2] + self._own_box[2:] / 2.0
                 c1 = box[:2] + box[2:] / 2.0
-                if p.jump_heights is not None and float(np.hypot(*(c1 - c0))) > p.jump_heights * max(
+                if self.jump_heights is not None and float(np.hypot(*(c1 - c0))) > self.jump_heights * max(
                         float(self._own_box[3]), float(box[3])):
                     self.switched.add(int(self.own_id))
                     self.own_id, self._own_box, own = None, None, np.zeros(len(boxes), bool)
@@ -127,7 +139,7 @@ class TrackCheck:
     def update(self, box: Box, psr: float | None, *, boxes: np.ndarray | None = None,
                track_ids: np.ndarray | None = None, leader_id: int | None = None,
                mask: np.ndarray | None = None, motion: float | None = None,
-               appearance=None) -> str | None:
+               appearance=None, likeness=None) -> str | None:
         """One frame's verdict. box: the tracked (x, y, w, h); psr: its confidence (None: not
         checked); boxes: (N, 4) person boxes of the frame with track_ids (N,); leader_id: the
         leader's person track; mask: (H, W) motion mask (nonzero = changed), None when unknown,
@@ -136,6 +148,8 @@ class TrackCheck:
         the start (``DSSTTracker.similarity``); with it, the leader's track seen elsewhere wins
         only if its box looks at least ``appearance_ratio`` as much like the target as the tracked
         box, else its id is taken to have slid onto a neighbour (:attr:`switched`).
+        likeness: as ``appearance`` on the box's own cells only (``DSSTTracker.likeness``), for
+        the ``uncovered_similarity`` / ``still_similarity`` gates; None: ``appearance`` is used.
         Evidence that is None is not used (nor counted against the box)."""
         p = self.params
         box_arr = np.asarray(box, float).reshape(1, 4)
@@ -143,8 +157,20 @@ class TrackCheck:
             boxes = np.asarray(boxes, float).reshape(-1, 4)
             ious = iou_matrix(box_arr, boxes)[0] if len(boxes) else np.zeros(0)
             covered = bool((ious >= p.person_iou).any())
-            self.uncovered = 0 if covered else self.uncovered + 1
             self.since_person = 0 if covered else self.since_person + 1
+            looks = None  # the tracked box's likeness to the leader as first seen, when asked
+            if motion is None and mask is not None:
+                motion = float(box_motion(mask, box_arr)[0])
+            self.moved = self.moved or (motion is not None and motion >= p.still_motion)
+            like = likeness if likeness is not None else appearance
+            # Only a box that ever held something moving: one started on a false positive (a
+            # bare wall) looks like itself for ever.
+            if not covered and self.moved and like is not None and min(p.uncovered_similarity,
+                                                                        p.still_similarity) < 1.0:
+                looks = like(tuple(box))
+            # A person HOG misses (small, far, standing) still looks like the leader did.
+            unlike = looks is None or looks < p.uncovered_similarity
+            self.uncovered = 0 if covered or not unlike else self.uncovered + 1
             if track_ids is not None:
                 own = self._follow_own(boxes, np.asarray(track_ids), ious, leader_id)
                 if own is not None:
@@ -154,22 +180,23 @@ class TrackCheck:
                         if appearance(tuple(self._own_box)) < p.appearance_ratio * appearance(tuple(box)):
                             self.switched.add(int(self.own_id))
                             self.own_id, self._own_box, self.elsewhere = None, None, 0
-            if motion is None and mask is not None:
-                motion = float(box_motion(mask, box_arr)[0])
             still = not covered and motion is not None and motion < p.still_motion
-            if still and appearance is not None and p.still_similarity < 1.0:
+            if still and looks is not None and p.still_similarity < 1.0:
                 # A person standing where HOG misses him still looks like the leader did.
-                still = appearance(tuple(box)) < p.still_similarity
+                still = looks < p.still_similarity
             self.still = self.still + 1 if still else 0
-        if psr is not None and psr < self.psr_threshold:
-            return "psr"
+        if psr is not None:
+            self.low_psr = self.low_psr + 1 if psr < self.psr_threshold else 0
+            if self.low_psr >= p.psr_frames:
+                return "psr"
         if self.elsewhere >= p.elsewhere_frames:
             return "elsewhere"
         if self.on_other >= p.elsewhere_frames:
             return "other"
         if self.still >= p.still_frames:
             return "still"
-        if self.uncovered >= p.uncovered_frames:
+        if self.uncovered >= p.uncovered_frames or (
+                p.uncovered_max_frames is not None and self.since_person >= p.uncovered_max_frames):
             return "uncovered"
         return None
 
@@ -178,18 +205,23 @@ class LeaderTracker:
     """Per-frame leader tracking (paper 5.1) with integrity checks, and heading (paper 5.2)."""
 
     def __init__(self, *, dsst: DSSTParams = DSSTParams(), heading: HeadingParams = HeadingParams(),
-                 check: LeaderCheckParams = LeaderCheckParams()):
+                 check: LeaderCheckParams = LeaderCheckParams(), person_tracker: bool = False):
+        """person_tracker: the track ids come from the Kalman person tracker (groupleader.tracking),
+        not the paper's nearest-box matcher (``jump_heights`` then does not apply)."""
         self.dsst_params = dsst
         self.heading_params = heading
         self.check_params = check
         self._tracker: DSSTTracker | None = None
         self._heading = HeadingEstimator(params=heading)
-        self._check = TrackCheck(params=check, psr_threshold=dsst.psr_threshold)
+        self._check = TrackCheck(params=check, psr_threshold=dsst.psr_threshold, person_tracker=person_tracker)
         self._prev_gray: np.ndarray | None = None
         self._track_id: int | None = None  # the leader's person track
         self._has_leader = False  # the role logic has a leader
         self._gap = 0  # consecutive frames without a leader box
         self._disagree = 0
+        self._last: DSSTTracker | None = None  # the filter that was lost, and its last box
+        self._last_box: Box | None = None
+        self._lost_frames = 0
         #: How many times the tracker was (re-)initialised, the first included.
         self.inits = 0
         #: Why the track was last marked lost (a TrackCheck reason), or None.
@@ -224,8 +256,38 @@ class LeaderTracker:
         return False
 
     def _stop(self) -> None:
+        if self._tracker is not None:
+            self._last, self._last_box, self._lost_frames = self._tracker, self._tracker.box, 0
         self._tracker = None
         self._heading.reset()
+
+    def _recover(self, frame: Frame, detections: Detections | None) -> LeaderState | None:
+        """Lost, and the role logic's leader box is none or refused: re-initialise from the person
+        box near where the track was lost that looks most like the leader did on the first frame,
+        if it looks enough like him (``recover_similarity``); None otherwise."""
+        p = self.check_params
+        self._lost_frames += 1
+        if p.recover_similarity is None or self._last is None or detections is None or not len(detections):
+            return None
+        x, y, w, h = self._last_box
+        reach = p.recover_heights * h * (1.0 + 0.1 * self._lost_frames)  # a walker: < 0.1 heights a frame
+        centres = detections.xywh[:, :2] + detections.xywh[:, 2:] / 2.0
+        near = np.hypot(*(centres - (x + w / 2.0, y + h / 2.0)).T) <= reach
+        best, best_k = p.recover_similarity, None
+        for k in np.flatnonzero(near):
+            look = self._last.similarity(frame.image, tuple(map(float, detections.xywh[k])))
+            if look >= best:
+                best, best_k = look, int(k)
+        if best_k is None:
+            return None
+        switched = set(self._check.switched)
+        box = tuple(map(float, detections.xywh[best_k]))
+        psr = self._init(frame.image, box)
+        tid = int(detections.track_ids[best_k])
+        # The ids that slid off the leader still did, but the one he is seen under now is his.
+        self._check.switched |= switched - {tid}
+        return LeaderState(box=box, psr=float(psr), lost=False, source=DETECTION,
+                           track_id=tid if tid >= 0 else None)
 
     def update(self, frame: Frame, leader_box: Box | None, *, track_id: int | None = None,
                detections: Detections | None = None, mask: np.ndarray | None = None) -> LeaderState:
@@ -263,11 +325,13 @@ class LeaderTracker:
         if leader_box is not None and track_id is not None and track_id in switched and (
                 self._tracker is None):
             # Lost, and the role logic's leader box belongs to the id that slid onto someone else.
-            return LeaderState(box=None, psr=None, lost=True, source=LOST, track_id=None)
+            return self._recover(frame, detections) or LeaderState(box=None, psr=None, lost=True, source=LOST,
+                                                                   track_id=None)
         if leader_box is not None and self._tracker is None:
             psr, box, source = self._init(frame.image, leader_box), leader_box, DETECTION
         elif self._tracker is None:  # lost, the leader not seen yet
-            return LeaderState(box=None, psr=None, lost=True, source=LOST, track_id=self._track_id)
+            return self._recover(frame, detections) or LeaderState(box=None, psr=None, lost=True, source=LOST,
+                                                                   track_id=self._track_id)
         else:
             box, psr = self._tracker.update(frame.image)
             if leader_box is not None and track_id is not None and track_id in switched:
@@ -291,13 +355,15 @@ class LeaderTracker:
         if source == TRACKER:
             tracker, image = self._tracker, frame.image
             reason = self._check.update(box, psr, boxes=boxes, track_ids=ids, leader_id=self._track_id, mask=mask,
-                                        appearance=lambda b: tracker.similarity(image, b))
+                                        appearance=lambda b: tracker.similarity(image, b),
+                                        likeness=lambda b: tracker.likeness(image, b))
             if reason is not None:
                 self._stop()
                 self.reason = reason
                 if leader_box is not None and track_id not in switched:  # re-acquired from it
                     psr, box, source = self._init(frame.image, leader_box), leader_box, DETECTION
                 else:
+                    self._lost_frames = -1  # the frame it was lost on: not searched
                     return LeaderState(box=None, psr=None, lost=True, source=LOST, track_id=self._track_id)
         else:
             self._check.update(box, None, boxes=boxes, track_ids=ids, leader_id=self._track_id, mask=mask)

@@ -189,7 +189,13 @@ class DSSTParams:
     # pets09-s3mf1 and tud-stadtmitte, 3 keeps PSR's false alarms out (the checks find the failures).
     psr_threshold: float = 3.0
     reinit_iou: float = 0.3  # a given leader box overlapping the tracked one less than this ...
-    reinit_frames: int = 5  # ... on this many consecutive frames re-initialises (0: never)
+    #: ... on this many consecutive frames re-initialises (0: never). 0 (ours: measured in
+    #: benchmarks/README.md "Leader tracker follows its leader"): the paper's 5.1 feeds the tracker
+    #: the first leader box only; a leader box of the same track elsewhere is, with nearest-box
+    #: matching, mostly that id handed to a neighbour (paper mode on pets09-s3mf1 0.150 -> 0.275,
+    #: tud-campus 0.155 -> 0.224 mean IoU with the labelled leader; 5 before). A leader box of
+    #: another track, or the track re-acquired after a loss, still re-initialises.
+    reinit_frames: int = 0
 
 
 @dataclass(frozen=True)
@@ -216,7 +222,10 @@ class LeaderCheckParams:
     #: between two of its appearances; the id is then no evidence about the leader, and its
     #: leader boxes do not pull the tracker away while the tracker passes its checks. A walker
     #: moves < 0.1 heights a frame; the matcher accepts up to 0.75 (MatchingParams.max_distance).
-    #: None: off.
+    #: None: off. Not applied to the Kalman person tracker's ids (``matching.kind`` kalman, the
+    #: default of ``ours``): they jump only when it re-identifies the same person; on its tracks
+    #: the check raised 153 false alarms on pets09-s2l1 (benchmarks/README.md "Leader tracker
+    #: follows its leader").
     jump_heights: float | None = 0.35
     #: A leader box of the same track away from the tracked box re-acquires the track only if it
     #: looks like the leader did on the first frame (DSSTTracker.similarity) at least this share as
@@ -227,22 +236,50 @@ class LeaderCheckParams:
     #: flags on frames where the tracker is on its person (benchmarks/tracker.py).
     appearance_ratio: float = 1.0
     #: Re-acquire from the role logic's leader box even when the checks say its id slid onto
-    #: someone else (True, default: the role logic decides who leads; the checks only decide
-    #: whether the tracked box is still on that person). False lifts paper mode on pets09-s3mf1
-    #: from 0.143 to 0.275 mean IoU with the labelled leader but drops ours from 0.560 to 0.151
-    #: there, where the first leader box was on the wrong person and the id's slide was right.
+    #: someone else (True: the role logic decides who leads; the checks only decide whether the
+    #: tracked box is still on that person). False refuses a slid id's box; alone it leaves the
+    #: track lost for good (paper mode pets09-s3mf1 0.275 mean IoU with the labelled leader, 46 %
+    #: of the frames reported; ours 0.765 -> 0.343), with ``recover_similarity`` 0.3 it lifts
+    #: paper mode there to 0.637 and keeps ours at 0.765, but 0.25 or 0.4 give 0.275 again
+    #: (benchmarks/README.md "Leader tracker follows its leader"): too narrow to be a default.
     follow_role_box: bool = True
+    #: Lost after this many consecutive frames with the PSR below ``DSSTParams.psr_threshold``
+    #: (1: on the first). 2 rides out the one-frame dip of an occluding passer-by in paper mode
+    #: on pets09-s3mf1 (0.275 -> 0.587) but keeps `ours` there on a neighbour for 45 frames after
+    #: a one-frame dip that was a real loss (0.765 -> 0.439; benchmarks/README.md "Leader tracker
+    #: follows its leader"), so 1.
+    psr_frames: int = 1
+    #: While lost, with no leader box of the role logic to re-acquire from (or only one whose id
+    #: slid onto someone else), a person box near where the track was lost that looks at least
+    #: this much like the leader did on the first frame (DSSTTracker.similarity) re-initialises
+    #: the tracker (the paper's 5.1 tracker keeps following its leader once chosen). None: off.
+    recover_similarity: float | None = None  # off: only 0.3 of 0.2-0.5 helped (see follow_role_box)
+    #: ... searched within this many box heights of the last tracked box, growing by a tenth of
+    #: that per lost frame (a walker moves < 0.1 heights a frame).
+    recover_heights: float = 1.0
     #: Lost after this many consecutive frames with no person box covering the tracked box and
     #: fewer than ``still_motion`` of its pixels changed (a box resting on still background).
     still_frames: int = 12  # tuned: 8-20 within 0.6 points of false alarms (benchmarks/README.md)
     #: A still, uncovered box counts against the track only while it looks less like the leader
-    #: did on the first frame than this (DSSTTracker.similarity; 1.0: always counts).
-    still_similarity: float = 1.0  # off: 0.4 changes nothing on the tuning pair, and a box started on background looks like itself
+    #: did on the first frame than this (DSSTTracker.likeness, the box's own cells; 1.0: always
+    #: counts). 0.3 (ours: benchmarks/README.md "Leader tracker follows its leader"): where the
+    #: likeness of the frames on the target (10th percentile 0.29 / 0.32) and off it (90th
+    #: percentile 0.39 / 0.34) cross on the tuning pair pets09-s3mf1 / tud-stadtmitte.
+    still_similarity: float = 0.3
     #: Share of the tracked box's pixels the motion mask marks changed below which it is "still".
     still_motion: float = 0.02
+    #: No person box covering the tracked box counts against it (``uncovered_frames``) only
+    #: while the box looks less like the leader did on the first frame than this
+    #: (DSSTTracker.likeness; 1.0: always counts). A small or far person HOG never finds keeps
+    #: the likeness of a person the tracker is on. 0.3: as ``still_similarity``.
+    uncovered_similarity: float = 0.3
     #: Lost after this many consecutive frames with no person box covering the tracked box, moving
     #: pixels or not (HOG misses a walking person for a while; it does not miss one for ever).
     uncovered_frames: int = 50  # tuned (25: +4 points of false alarms on pets09-s3mf1)
+    #: ... and after this many, whatever the box looks like (the likeness gates above bound a
+    #: box that drifted onto background it learned with the leader, beside where he stood).
+    #: None: no bound.
+    uncovered_max_frames: int | None = 100
     #: The role logic has no leader once no box has carried the role ``leader`` for this many
     #: consecutive frames (one heading interval, paper 4.2/5.1), or at once when the leader's
     #: track is seen with another role; the tracker then stops.
@@ -870,7 +907,9 @@ class AnalyzeParams:
                 raise KeyError(f"unknown parameter {key!r}; {stage_name} has: {', '.join(fields)}")
             current = getattr(stage, field_name)
             try:
-                coerced = _coerce(value, current)
+                # A field that may be None (off) takes "none" whatever its default is.
+                optional = current is not None and "None" in str(fields[field_name].type)
+                coerced = None if optional and value in (None, "none", "None") else _coerce(value, current)
             except (ValueError, TypeError, OverflowError):
                 kind = "a number" if current is None else type(current).__name__
                 raise ValueError(f"{key} must be {'an' if kind == 'int' else 'a'} {kind}, got {value!r}") from None

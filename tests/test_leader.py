@@ -102,6 +102,41 @@ def test_leader_id_slid_onto_someone_unlike_keeps_the_tracker():
     assert default.update(_two(3, tex, other), far, track_id=3).source == "detection"
 
 
+def test_by_default_the_same_track_elsewhere_never_pulls_the_tracker():
+    """Paper 5.1 feeds the tracker the first leader box only (reinit_frames = 0): the role logic's
+    box of the same track away from the tracked one, however long, leaves the tracker on its
+    person; a leader box of another track still re-initialises (next test)."""
+    tex = _texture(2)
+    lt = LeaderTracker()
+    lt.update(_frame(1, tex), (100, 100, 24, 40), track_id=3)
+    for k in range(2, 12):
+        state = lt.update(_two(k, tex, _texture(11)), (10, 10, 24, 40), track_id=3)
+        assert state.source == "tracker" and abs(state.box[0] - 100) < 1.5
+    assert lt.inits == 1
+
+
+def test_lost_track_recovered_from_the_person_box_that_looks_like_the_leader():
+    """Lost (PSR) with no leader box to re-acquire from: of the person boxes near where the track
+    was lost, the one that looks like the leader did on the first frame re-initialises it; a
+    person who looks different, or one too far away, does not."""
+    tex, other = _texture(4), _texture(12)
+
+    def run(check):
+        lt = LeaderTracker(check=check)
+        lt.update(_frame(1, tex), (100, 100, 24, 40), track_id=3)
+        assert lt.update(_frame(2), None, detections=Detections.empty()).source == "lost"  # gone: flat frame
+        frame = _two(3, other, tex, far=(130, 100))  # someone unlike him where he was, he a bit right
+        frame.image[100:140, 100:124] = other
+        dets = _dets((100, 100, 24, 40), (130, 100, 24, 40), ids=[8, 5], roles=[MEMBER, MEMBER])
+        return lt, lt.update(frame, None, detections=dets)
+
+    lt, state = run(LeaderCheckParams(recover_similarity=0.3))
+    assert state.source == "detection" and state.box == (130.0, 100.0, 24.0, 40.0) and state.track_id == 5
+    assert lt.inits == 2
+    assert run(LeaderCheckParams(recover_similarity=None))[1].source == "lost"
+    assert run(LeaderCheckParams(recover_similarity=0.3, recover_heights=0.1))[1].source == "lost"  # out of reach
+
+
 def test_new_leader_track_reinitialises_at_once():
     tex = _texture(3)
     lt = LeaderTracker()
@@ -155,6 +190,14 @@ def test_box_left_on_still_background_is_lost_then_reacquired():
     assert state.source == "detection" and state.box == (60.0, 120.0, 30.0, 60.0) and state.track_id == 4
     state = step(k + 1, (72, 122), None, _dets((62, 120, 30, 60), ids=[4]))
     assert state.source == "tracker" and abs(state.box[0] - 62) < 2
+
+
+def test_psr_counts_consecutive_low_frames_only():
+    tc = TrackCheck(params=LeaderCheckParams(psr_frames=3), psr_threshold=5.0)
+    box = (100, 100, 24, 40)
+    # low, low, high resets the count; then three lows in a row: lost on the third.
+    assert [tc.update(box, v) for v in (4.0, 4.9, 5.0, 1.0, 2.0, 3.0)] == [None] * 5 + ["psr"]
+    assert TrackCheck(params=LeaderCheckParams(psr_frames=1), psr_threshold=5.0).update(box, 4.9) == "psr"
 
 
 def test_leader_track_seen_elsewhere_is_lost():
@@ -266,3 +309,13 @@ def test_no_leader_run_writes_none_rows(tmp_path):
     lines = (out / "leader.csv").read_text().splitlines()
     assert lines[0] == "frame,source,track_id,x,y,w,h,psr,lost,heading_dx,heading_dy,magnitude"
     assert lines[1:] == [f"{k},none,-1,,,,,,0,,," for k in range(1, 7)]
+
+
+def test_optional_check_fields_can_be_switched_off_from_the_command_line():
+    from groupleader.params import AnalyzeParams
+
+    check = AnalyzeParams().with_overrides({"leader.recover_similarity": "none", "leader.jump_heights": "None"}).leader
+    assert check.recover_similarity is None and check.jump_heights is None
+    assert AnalyzeParams().with_overrides({"leader.recover_similarity": "0.45"}).leader.recover_similarity == 0.45
+    with pytest.raises(ValueError):  # a field that is never None keeps refusing it
+        AnalyzeParams().with_overrides({"leader.still_frames": "none"})
