@@ -71,9 +71,10 @@ class LinkGroups:
         logic.groups = groups
         release = logic._release
 
-        def _release(frame_index, detections):
-            index, out = release(frame_index, detections)
-            out.group_ids = np.array([self._ids.get(int(t), -1) for t in out.track_ids], dtype=int)
+        def _release(frame_index, detections, persons):
+            # Groups are of persons (a track id split in two continues one person), not track ids.
+            index, out = release(frame_index, detections, persons)
+            out.group_ids = np.array([self._ids.get(int(p), -1) if p >= 0 else -1 for p in persons], dtype=int)
             return index, out
 
         logic._release = _release
@@ -119,8 +120,9 @@ def run_one(job: tuple[str, str, dict]) -> dict:
     roles = AnalyzeParams().with_overrides({"roles.mode": mode, **{f"roles.{k}": v for k, v in overrides.items()}}).roles
     seconds = None
     done = out / "params.json"
-    if not (done.is_file() and json.loads(done.read_text()).get("params", {}).get("roles") == json.loads(
-            json.dumps(__import__("dataclasses").asdict(roles)))):
+    meta = json.loads(done.read_text()) if done.is_file() else {}
+    if meta.get("partial", True) or meta.get("params", {}).get("roles") != json.loads(
+            json.dumps(__import__("dataclasses").asdict(roles))):  # a failed or other run is redone
         began = time.perf_counter()
         wrapped = LinkGroups(roles) if logic == "ours-links" else None
         analyze_tracks(folder / "obsmat.txt", out_dir=out, roles=roles, tracks=TracksParams(), logic=wrapped)
@@ -206,10 +208,11 @@ def real_sequences(logics: list[str]) -> str:
     from groupleader.evaluation.gt import read_ground_truth
     from groupleader.evaluation.groups import (TrueGroups, groups_from_roles, map_tracks_to_gt, read_run_groups,
                                                score_groups)
-    from groupleader.matching import Matcher
     from groupleader.outputs import RunWriter
+    from groupleader.params import MatchingParams, TrackingParams
     from groupleader.pipeline import make_role_logic
     from groupleader.roles.common import ActivenessFilter
+    from groupleader.tracking import make_tracker
     from groupleader.types import Frame, FrameResult
 
     lines = ["| video | logic | truth | pairwise P | pairwise R | pairwise F1 | groups@2/3 F1 | found groups |",
@@ -228,7 +231,11 @@ def real_sequences(logics: list[str]) -> str:
                 roles = dataclasses.replace(roles, state=video.state)
             out = OUT / "real" / video.name / logic
             writer = RunWriter(out, meta={"source": {"path": str(video.source)}, "params": {"roles": {}}})
-            matcher, active = Matcher(), ActivenessFilter(params=roles)
+            # The person tracker ``analyze`` picks for the logic (matching.kind=auto: the paper's
+            # matcher for paper/exponential, the Kalman tracker for ours); the cache holds no
+            # frames, so the Kalman tracker runs without its appearance re-identification.
+            matcher = make_tracker(matching=MatchingParams(), tracking=TrackingParams(), role_mode=roles.mode)
+            active = ActivenessFilter(params=roles)
             impl = LinkGroups(roles) if logic == "ours-links" else make_role_logic(roles)
             blank = np.zeros((1, 1, 3), np.uint8)
 
@@ -265,8 +272,10 @@ def main(argv=None) -> None:
     ap.add_argument("--set", dest="sets", nargs="*", default=[], help="Role overrides FIELD=VALUE for every run.")
     args = ap.parse_args(argv)
     base = dict(s.split("=", 1) for s in args.sets)
+    from groupleader.params import _coerce
+
     for k, v in list(base.items()):
-        base[k] = type(getattr(RoleParams(), k))(v)
+        base[k] = _coerce(v, getattr(RoleParams(), k))
     ours_base = {"ours_max_groups": 99, **base}
     if args.real:
         print(real_sequences(args.logics))

@@ -607,6 +607,12 @@ class RoleParams:
     #: predicted foot is within ``ours_stitch`` heights: one person split into two track ids.
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
+    #: Two people standing within ``ours_social`` of each other count as linked on that frame
+    #: (Hall's social distance: a group listening to its guide). False: standing frames are no
+    #: evidence either way, so only walking together links; on surveillance trajectories
+    #: strangers wait side by side (ours: measured in benchmarks/README.md "Groups on
+    #: trajectories: standing people and the person tracker on video").
+    ours_standing_links: bool = True
 
 
 @dataclass(frozen=True)

@@ -181,3 +181,28 @@ def test_released_detections_keep_boxes_and_ids():
         assert f == g
         np.testing.assert_array_equal(dets.xywh, out.xywh)
         np.testing.assert_array_equal(dets.track_ids, out.track_ids)
+
+
+def groups_on(released, frame: int) -> dict[int, int]:
+    dets = dict(released)[frame]
+    return {int(t): int(g) for t, g in zip(dets.track_ids, dets.group_ids)}
+
+
+def test_standing_together_links_only_with_standing_links_on():
+    # Two people standing 100 px (0.5 heights) apart all along, never walking: a group by
+    # Hall's social distance (the default), nobody's group when standing is no evidence.
+    people = {1: person(200), 2: person(300)}
+    on = groups_on(run(people, 120), 100)
+    assert on[1] == on[2] >= 0
+    off = groups_on(run(people, 120, params=RoleParams(mode="ours", ours_standing_links=False)), 100)
+    assert off == {1: -1, 2: -1}
+
+
+def test_walking_together_links_whatever_standing_links_says():
+    # A pair walking abreast from frame 10 on, then standing: walking is the evidence, and the
+    # standing frames after it neither add to nor take from the link.
+    people = {1: person(100, 430, moves=((10, 80, 1.5),)), 2: person(200, 450, moves=((10, 80, 1.5),))}
+    released = run(people, 140, params=RoleParams(mode="ours", ours_standing_links=False))
+    for f in (60, 130):
+        g = groups_on(released, f)
+        assert g[1] == g[2] >= 0

@@ -142,13 +142,15 @@ class OurRoles:
         for a in range(len(present)):
             for b in range(a + 1, len(present)):
                 key = (present[a], present[b])
+                self.near[key] = self.near.get(key, 0) + self._near_now(self.tracks[key[0]], self.tracks[key[1]])
                 flag = self._linked_now(self.tracks[key[0]], self.tracks[key[1]])
+                if flag is None:  # no evidence either way (ours_standing_links)
+                    continue
                 self.pairs.setdefault(key, deque(maxlen=max(1, self.p.ours_cohesion_window))).append(flag)
                 self.together[key] = self.together.get(key, 0.0) + flag
                 self.tally[key] = self.tally.get(key, 0) + flag
                 if flag:
                     self.last_link[key] = frame
-                self.near[key] = self.near.get(key, 0) + self._near_now(self.tracks[key[0]], self.tracks[key[1]])
         self._prune(frame)
         return persons
 
@@ -206,8 +208,9 @@ class OurRoles:
             return 0
         return int(float(np.hypot(*(b.foot - a.foot))) / (0.5 * (ha + hb)) <= self.p.ours_near)
 
-    def _linked_now(self, a: TrackEvidence, b: TrackEvidence) -> int:
-        """1 when the two are near and co-moving on this frame (both were just added)."""
+    def _linked_now(self, a: TrackEvidence, b: TrackEvidence) -> int | None:
+        """1 when the two are near and co-moving on this frame (both were just added); None
+        when the frame is no evidence (both standing, ``ours_standing_links`` off)."""
         ha, hb = a.height, b.height
         if max(ha, hb) > self.p.ours_height_ratio * min(ha, hb):
             return 0
@@ -219,7 +222,7 @@ class OurRoles:
         if a.velocity is None or b.velocity is None:
             return int(dist <= self.p.ours_near)
         if not a.moving() and not b.moving():
-            return 1  # standing together: Hall's social distance
+            return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
         va, vb = a.velocity / ha, b.velocity / hb
         tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
         if dist <= self.p.ours_near and np.hypot(*(va - vb)) <= tol:
