@@ -186,9 +186,12 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
               help="Replace a run already in the run folder (the new run swaps in whole when it ends).")
 @click.option("--roles", type=RoleLogic(), help="Role logic [default: paper].")
 @click.option("--homography", type=click.Path(dir_okay=False), help="OpenTraj H.txt (image -> world) for obsmat input.")
+@click.option("--pedestrians", is_flag=True,
+              help="Group links of the ours logic (the default --roles then) for passers-by: walking together, "
+                   "not standing side by side; the file's ids as people. --set wins.")
 @click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE",
               help="Override a roles.* or tracks.* parameter, e.g. --set tracks.body_height=1.75.")
-def analyze_tracks(tracks, out_dir, overwrite, roles, homography, sets):
+def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, sets):
     """Decide groups and roles from TRACKS, trajectories without video.
 
     TRACKS is MOTChallenge tracker output (frame,id,x,y,w,h,... in pixels) or an OpenTraj/BIWI
@@ -201,8 +204,13 @@ def analyze_tracks(tracks, out_dir, overwrite, roles, homography, sets):
     from groupleader.trajectories import analyze_tracks as run_tracks
     from groupleader.trajectories import tracks_params
 
+    from groupleader.params import PEDESTRIANS
+
+    flat = _overrides(sets)
+    if pedestrians:
+        flat = {**{k: str(v) for k, v in PEDESTRIANS.items()}, **flat}
     try:
-        role_params, track_params = tracks_params(_overrides(sets), mode=roles)
+        role_params, track_params = tracks_params(flat, mode=roles or ("ours" if pedestrians else None))
     except (KeyError, ValueError, TypeError) as exc:
         raise click.BadParameter(str(exc).strip('"'), param_hint="--set") from None
     from groupleader.params import to_dict

@@ -608,8 +608,9 @@ class RoleParams:
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
     #: Two people standing within ``ours_social`` of each other count as linked on that frame
-    #: (Hall's social distance: a group listening to its guide). False: standing frames are no
-    #: evidence either way, so only walking together links; on surveillance trajectories
+    #: (Hall's social distance: a group listening to its guide), as do people near each other
+    #: before their velocities are known. False: those frames are no evidence either way, so
+    #: only walking together links; on surveillance trajectories
     #: strangers wait side by side (ours: measured in benchmarks/README.md "Groups on
     #: trajectories: standing people and the person tracker on video").
     ours_standing_links: bool = True
@@ -737,6 +738,16 @@ class SynthParams:
 #: role accuracy moves within the spread a 0.7 % frame resize alone causes. Every 12th frame is
 #: 7.4x, at precision -9. Explicit ``--set`` wins.
 FAST = {"pipeline.detect_every": 6, "pipeline.propagate": "interpolate", "heading.max_height": 128}
+
+#: ``groupleader analyze-tracks --pedestrians`` (ours; benchmarks/README.md "Groups on
+#: trajectories: standing people and the person tracker on video"): the ``ours`` links for
+#: passers-by on surveillance trajectories rather than a guided group on video. Walking together
+#: within 0.7 heights (1.2 m), standing side by side no evidence (people wait next to strangers),
+#: no evidence before 25 frames of it (1 s at 25 fps; a few steps abreast is chance), and the
+#: file's ids taken as people (no id stitching: trajectories come with their identities).
+#: Explicit ``--set`` wins.
+PEDESTRIANS = {"roles.ours_near": 0.7, "roles.ours_social": 0.9, "roles.ours_standing_links": False,
+               "roles.ours_min_common": 25, "roles.ours_stitch_gap": 0}
 
 
 @dataclass(frozen=True)

@@ -123,3 +123,21 @@ def test_analyze_tracks_cli_folders_per_logic_and_no_silent_replace(tmp_path, mo
     assert res.exit_code == 0, res.output
     res = runner.invoke(cli, ["analyze-tracks", str(p), "--out", str(tmp_path)])  # the input is inside
     assert res.exit_code == 2 and "would overwrite the input" in res.output
+
+
+def test_pedestrians_preset_sets_ours_links_and_set_wins(tmp_path):
+    import json
+
+    from groupleader.params import PEDESTRIANS
+
+    rows = [(f, k, 0.02 * f, 0.5 * k) for f in range(1, 31) for k in (1, 2)]
+    p = _obsmat(tmp_path / "obsmat.txt", rows)
+    runner = CliRunner()
+    res = runner.invoke(cli, ["analyze-tracks", str(p), "--pedestrians", "--set", "roles.ours_min_common=12",
+                              "--out", str(tmp_path / "r")])
+    assert res.exit_code == 0, res.output
+    roles = json.loads((tmp_path / "r" / "params.json").read_text())["params"]["roles"]
+    assert roles["mode"] == "ours"
+    assert roles["ours_standing_links"] is False and roles["ours_stitch_gap"] == 0
+    assert roles["ours_near"] == PEDESTRIANS["roles.ours_near"]
+    assert roles["ours_min_common"] == 12  # --set wins over the preset

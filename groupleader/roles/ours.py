@@ -220,7 +220,8 @@ class OurRoles:
         if dist > max(self.p.ours_near, self.p.ours_social):
             return 0
         if a.velocity is None or b.velocity is None:
-            return int(dist <= self.p.ours_near)
+            # Nothing known of their motion yet: near counts only where standing together links.
+            return int(dist <= self.p.ours_near) if self.p.ours_standing_links else None
         if not a.moving() and not b.moving():
             return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
         va, vb = a.velocity / ha, b.velocity / hb
