@@ -48,6 +48,17 @@ OUT = Path("/tmp/groups/bench")
 GRID = [{}, {"ours_near": 0.7}, {"ours_affinity": 0.6}, {"ours_near": 0.7, "ours_affinity": 0.6},
         {"ours_near": 0.55}, {"ours_near": 0.7, "ours_social": 0.9}]
 GRID_KEYS = ("ours_near", "ours_affinity", "ours_social")
+#: ``--grid pedestrians``: the ``ours`` logic itself (not the links wrapper) at the walking link
+#: of the links grid's best worst case (near 0.7, social 0.9), with standing side by side as no
+#: evidence (``ours_standing_links``), no id stitching (``ours_stitch_gap`` 0) and the evidence
+#: a pair needs (``ours_min_common`` frames); params.PEDESTRIANS is the setting chosen here.
+_WALK = {"ours_near": 0.7, "ours_social": 0.9}
+PEDESTRIAN_GRID = [dict(_WALK, **s) for s in (
+    {}, {"ours_standing_links": False}, {"ours_stitch_gap": 0}, {"ours_min_common": 25},
+    {"ours_standing_links": False, "ours_stitch_gap": 0},
+    *({"ours_standing_links": False, "ours_stitch_gap": 0, "ours_min_common": m} for m in (15, 25, 50)))]
+PEDESTRIAN_KEYS = ("ours_standing_links", "ours_stitch_gap", "ours_min_common")
+GRIDS = {"links": ("ours-links", GRID, GRID_KEYS), "pedestrians": ("ours", PEDESTRIAN_GRID, PEDESTRIAN_KEYS)}
 
 
 class LinkGroups:
@@ -265,7 +276,8 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--logics", nargs="+", default=["paper", "exponential", "ours-links"])
     ap.add_argument("--sequences", nargs="+", default=list(SEQUENCES))
-    ap.add_argument("--grid", action="store_true", help="Tune the ours link parameters (see GRID).")
+    ap.add_argument("--grid", nargs="?", const="links", choices=sorted(GRIDS),
+                    help="Tune the ours link parameters: links (GRID) or pedestrians (PEDESTRIAN_GRID).")
     ap.add_argument("--leaders", action="store_true", help="Leadership rules on the default runs' groups.")
     ap.add_argument("--real", action="store_true", help="Only the four labelled videos (HOG cached in /tmp/groups).")
     ap.add_argument("--workers", type=int, default=1)
@@ -283,9 +295,9 @@ def main(argv=None) -> None:
     jobs = [(s, lg, dict(ours_base) if lg.startswith("ours") else dict(base)) for lg in args.logics
             for s in args.sequences]
     grid = []
-    if args.grid:
-        for setting in GRID:
-            grid += [(s, "ours-links", {**ours_base, **setting}) for s in args.sequences]
+    grid_logic, grid_settings, grid_keys = GRIDS[args.grid] if args.grid else (None, [], ())
+    for setting in grid_settings:
+        grid += [(s, grid_logic, {**ours_base, **setting}) for s in args.sequences]
     began = time.perf_counter()
     defaults = RoleParams()
 
@@ -310,13 +322,15 @@ def main(argv=None) -> None:
         if notes:
             print(f"- {seq} groups.txt, as read: " + "; ".join(notes))
     if args.grid:
-        runs = [dict(r, overrides={**{k: getattr(defaults, k) for k in GRID_KEYS}, **r["overrides"]})
-                for r in results if r["logic"] == "ours-links"]
-        settings = list(dict.fromkeys(json.dumps({k: r["overrides"][k] for k in GRID_KEYS}) for r in runs))
-        print("\n### Tuning the ours links: each sequence tunes, the others are unseen\n")
-        by = {(r["seq"], json.dumps({k: r["overrides"][k] for k in GRID_KEYS})): r for r in runs}
+        in_grid = {norm(g) for g in grid}
+        runs = [dict(r, overrides={**{k: getattr(defaults, k) for k in grid_keys}, **r["overrides"]})
+                for r in results if norm((r["seq"], r["logic"], r["overrides"])) in in_grid]
+        settings = list(dict.fromkeys(json.dumps({k: r["overrides"][k] for k in grid_keys}) for r in runs))
+        print(f"\n### Tuning the {args.grid} grid: each sequence tunes, the others are unseen\n")
+        by = {(r["seq"], json.dumps({k: r["overrides"][k] for k in grid_keys})): r for r in runs}
         print(table([by[(s, k)] for k in settings for s in args.sequences if (s, k) in by],
-                    lambda r: "links " + " ".join(f"{k.replace('ours_', '')}={r['overrides'][k]}" for k in GRID_KEYS)))
+                    lambda r: f"{r['logic']} " + " ".join(f"{k.replace('ours_', '')}={r['overrides'][k]}"
+                                                         for k in grid_keys)))
         print()
         for tune in args.sequences:
             best = max(settings, key=lambda k: (np.nan_to_num(by[(tune, k)]["row"]["Groups@2/3 F1"]),
