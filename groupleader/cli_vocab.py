@@ -35,6 +35,7 @@ VOCABULARY: dict[str, str] = {
     "a parameter override STAGE.FIELD=VALUE": "--set",
     "a params.json to start from": "--params",
     "the --fast speed preset": "--fast",
+    "the group-link preset for passers-by on trajectories (analyze-tracks)": "--pedestrians",
     "no annotated.mp4": "--no-video",
     "frame rate of a source without one": "--fps",
     "an image -> world homography (trajectories in metres)": "--homography",
