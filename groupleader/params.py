@@ -502,8 +502,11 @@ class TrackingParams:
     #: paper's matcher returns every box; SORT and ByteTrack show confirmed tracks only).
     show_tentative: bool = False
     #: Frames a confirmed track may go unmatched and still be matched by its motion (ByteTrack's
-    #: track_buffer = 30 frames; SORT's max_age = 1; Deep SORT's max_age = 70).
-    max_lost: int = 30
+    #: track_buffer = 30 frames; SORT's max_age = 1; Deep SORT's max_age = 70). 45 (ours): IDF1
+    #: 69.7 -> 72.3 and ID switches 20 -> 21 on the four real sequences, the held-out two's mean
+    #: over the upscale sweep 69.8 -> 71.1, role accuracy over the sweep unchanged
+    #: (benchmarks/README.md "Person tracker: how long a lost person is predicted").
+    max_lost: int = 45
     #: Frames a lost person may stay away and still get their id back by appearance; after
     #: this they are forgotten and come back with a new id (ours; Deep SORT keeps 70 frames).
     reid_frames: int = 75
