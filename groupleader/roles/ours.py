@@ -37,6 +37,7 @@ group is judged moving or standing from its own people.
 
 from __future__ import annotations
 
+import statistics
 from collections import deque
 
 import numpy as np
@@ -451,7 +452,7 @@ class OurRoles:
             return
         # One scale for everyone: dividing each foot by its own height would turn a few pixels
         # of HOG box-size jitter into a lead of many heights far from the image origin.
-        scale = float(np.median([self.tracks[t].height for t in here]))
+        scale = float(statistics.median([self.tracks[t].height for t in here]))
         proj = sorted(((float(self.tracks[t].foot @ d) / scale, t) for t in here), reverse=True)
         for _, t in proj:
             self.tracks[t].front_chances += 1.0

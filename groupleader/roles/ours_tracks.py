@@ -8,6 +8,7 @@ people compare (Hall's proxemics scaled by body height). Memory per person is a 
 
 from __future__ import annotations
 
+import statistics
 from collections import deque
 
 import numpy as np
@@ -65,7 +66,8 @@ class TrackEvidence:
         """Median box height over the buffer (px); kept until the next box, as the role logic
         asks for it many times a frame (pairs, groups, fronts)."""
         if self._height is None:
-            self._height = float(np.median([r[5] for r in self.buf])) if self.buf else 1.0
+            # statistics.median: the same value as np.median, at a fifth of its cost on 150 numbers
+            self._height = float(statistics.median([r[5] for r in self.buf])) if self.buf else 1.0
         return self._height
 
     @property
@@ -115,8 +117,12 @@ class TrackEvidence:
             self.buf[-1][7] = g
 
     def _rows(self, since: float) -> np.ndarray:
-        rows = [r for r in self.buf if r[0] >= since]
-        return np.array(rows, float).reshape(-1, 8)
+        rows = []
+        for r in reversed(self.buf):  # only the newest rows are wanted: stop at the first older one
+            if r[0] < since:
+                break
+            rows.append(r)
+        return np.array(rows[::-1], float).reshape(-1, 8)
 
     def _velocity(self, frame: int) -> None:
         k = max(2, self.p.ours_velocity_frames)
