@@ -53,6 +53,15 @@ def non_max_suppression(xywh: np.ndarray, scores: np.ndarray, overlap: float) ->
     with np.errstate(divide="ignore", invalid="ignore"):
         # covered[i, j]: share of box j's area inside box i; a zero-area box counts as covered.
         covered = np.where(area[None, :] > 0, iw * ih / area[None, :], 1.0)
+    return greedy_suppression(scores, covered, overlap)
+
+
+def greedy_suppression(scores: np.ndarray, overlap: np.ndarray, threshold: float, limit: int | None = None
+                       ) -> np.ndarray:
+    """The greedy loop of non-maximum suppression, whatever the overlap measure: best score first
+    (ties: lower index), each kept box drops every box ``j`` with ``overlap[kept, j] > threshold``;
+    at most ``limit`` kept. scores: (N,); overlap: (N, N). Returns (K,) int indices, in the order
+    kept (:func:`non_max_suppression` with HOG's own-area coverage, SSD's NMS with IoU)."""
     order = np.argsort(-scores, kind="stable")
     alive = np.ones(len(scores), dtype=bool)
     kept = []
@@ -60,7 +69,9 @@ def non_max_suppression(xywh: np.ndarray, scores: np.ndarray, overlap: float) ->
         if not alive[i]:
             continue
         kept.append(i)
-        alive &= covered[i] <= overlap
+        if limit is not None and len(kept) == limit:
+            break
+        alive &= overlap[i] <= threshold
     return np.array(kept, dtype=int)
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from groupleader.matching import iou_matrix
 from groupleader.params import DetectorParams
+from groupleader.people import greedy_suppression
 from groupleader.types import Detections
 
 INPUT = "FeatureExtractor/MobilenetV2/MobilenetV2/input"
@@ -153,17 +154,7 @@ def to_pixels(corners: np.ndarray, width: int, height: int) -> np.ndarray:
 
 def iou_nms(xywh: np.ndarray, scores: np.ndarray, iou: float, limit: int) -> np.ndarray:
     """Greedy NMS by IoU, best score first (ties: lower index); at most ``limit`` indices kept."""
-    order = np.argsort(-scores, kind="stable")
-    overlap = iou_matrix(xywh, xywh)
-    alive = np.ones(len(scores), dtype=bool)
-    kept = []
-    for i in order:
-        if alive[i]:
-            kept.append(i)
-            if len(kept) == limit:
-                break
-            alive &= overlap[i] <= iou
-    return np.array(kept, dtype=int)
+    return greedy_suppression(scores, iou_matrix(xywh, xywh), iou, limit)
 
 
 def flatten_heads(outputs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
