@@ -143,8 +143,10 @@ class OurRoles:
         for a in range(len(present)):
             for b in range(a + 1, len(present)):
                 key = (present[a], present[b])
-                self.near[key] = self.near.get(key, 0) + self._near_now(self.tracks[key[0]], self.tracks[key[1]])
-                flag = self._linked_now(self.tracks[key[0]], self.tracks[key[1]])
+                ta, tb = self.tracks[key[0]], self.tracks[key[1]]
+                dist = self._gap(ta, tb)
+                self.near[key] = self.near.get(key, 0) + int(dist <= self.p.ours_near)
+                flag = self._linked_now(ta, tb, dist)
                 if flag is None:  # no evidence either way (ours_standing_links)
                     continue
                 self.pairs.setdefault(key, deque(maxlen=max(1, self.p.ours_cohesion_window))).append(flag)
@@ -202,23 +204,18 @@ class OurRoles:
             self._person_of[int(tids[k])] = int(out[k])
         return out
 
-    def _near_now(self, a: TrackEvidence, b: TrackEvidence) -> int:
-        """1 when the two are within ``ours_near`` mean heights at a similar depth now."""
+    def _gap(self, a: TrackEvidence, b: TrackEvidence) -> float:
+        """Distance between the two feet now, in mean heights; inf when the heights differ by more
+        than ``ours_height_ratio`` (another depth)."""
         ha, hb = a.height, b.height
         if max(ha, hb) > self.p.ours_height_ratio * min(ha, hb):
-            return 0
-        return int(float(np.hypot(*(b.foot - a.foot))) / (0.5 * (ha + hb)) <= self.p.ours_near)
+            return float("inf")
+        return float(np.hypot(*(b.foot - a.foot))) / (0.5 * (ha + hb))
 
-    def _linked_now(self, a: TrackEvidence, b: TrackEvidence) -> int | None:
-        """1 when the two are near and co-moving on this frame (both were just added); None
-        when the frame is no evidence: a velocity still unknown (``ours_wait_velocity``), or
-        both standing with ``ours_standing_links`` off."""
-        ha, hb = a.height, b.height
-        if max(ha, hb) > self.p.ours_height_ratio * min(ha, hb):
-            return 0
-        h = 0.5 * (ha + hb)
-        rel = b.foot - a.foot
-        dist = float(np.hypot(*rel)) / h
+    def _linked_now(self, a: TrackEvidence, b: TrackEvidence, dist: float) -> int | None:
+        """1 when the two, ``dist`` apart (:meth:`_gap`), are near and co-moving on this frame (both
+        were just added); None when the frame is no evidence: a velocity still unknown
+        (``ours_wait_velocity``), or both standing with ``ours_standing_links`` off."""
         if dist > max(self.p.ours_near, self.p.ours_social):
             return 0
         if a.velocity is None or b.velocity is None:
@@ -229,12 +226,12 @@ class OurRoles:
             return int(dist <= self.p.ours_near)
         if not a.moving() and not b.moving():
             return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
-        va, vb = a.velocity / ha, b.velocity / hb
+        va, vb = a.velocity / a.height, b.velocity / b.height
         tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
         if dist <= self.p.ours_near and np.hypot(*(va - vb)) <= tol:
             return 1
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
-        return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float(rel @ (vb - va)) < 0)
+        return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
 
     def _prune(self, frame: int) -> None:
         gone = [t for t, ev in self.tracks.items() if ev.last_seen < frame - self.forget]
