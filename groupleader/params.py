@@ -67,7 +67,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_forget:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
                  "ours_speed_window:>=1 ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
-                 "ours_velocity_abs:>=0 ours_velocity_rel:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
+                 "ours_velocity_abs:>=0 ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
                  "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
                  "ours_max_groups:>=0")
@@ -779,6 +779,15 @@ class RoleParams:
     #: strangers wait side by side (ours: measured in benchmarks/README.md "Groups on
     #: trajectories: standing people and the person tracker on video").
     ours_standing_links: bool = True
+    #: A linked pair that keeps walking in step (velocities within the ``ours_velocity_rel``
+    #: tolerance) further apart than ``ours_near`` but within this many mean heights gives no
+    #: evidence either way on those frames, so its link holds while the pair stays in step; 0:
+    #: such frames count against the link. 2 heights (about 3.5 m) is the outer edge of Hall's
+    #: social distance (Hall 1966, "The Hidden Dimension": 1.2-3.7 m). Without it a file of visitors that
+    #: stretches behind its guide splits wherever the detector found the tail late, since the
+    #: few near frames are outweighed by the in-step frames further apart (ours: measured in
+    #: benchmarks/README.md "Role stability: a file that stretches").
+    ours_keep_apart: float = 2.0
 
 
 @dataclass(frozen=True)

@@ -232,3 +232,24 @@ def test_walking_together_links_whatever_standing_links_says():
     for f in (60, 130):
         g = groups_on(released, f)
         assert g[1] == g[2] >= 0
+
+
+def test_a_linked_pair_in_step_stays_linked_as_the_file_stretches():
+    # Two walkers start 60 px (0.3 heights) apart, the front one at 3 px a frame and the one
+    # behind at 2 (in step: their velocities differ by 1 px a frame, under 0.6 of their mean
+    # speed), so the gap passes ours_near (0.9 heights) on frame 130 and reaches 1.7 heights
+    # by frame 290. Kept within 2 heights, the stretching frames are no evidence against the
+    # link; counted against it (keep 0), the pair parts once its 75-frame window holds only them.
+    people = {1: person(160, moves=((10, 300, 3.0),)), 2: person(100, moves=((10, 300, 2.0),))}
+    kept = groups_on(run(people, 300, params=RoleParams(mode="ours", ours_keep_apart=2.0)), 250)
+    assert kept[1] == kept[2] >= 0
+    parted = groups_on(run(people, 300, params=RoleParams(mode="ours", ours_keep_apart=0.0)), 250)
+    assert parted == {1: -1, 2: -1}
+
+
+def test_strangers_in_step_further_apart_than_near_are_never_linked():
+    # Walking in step 300 px (1.5 heights) apart from the start: never near, so never linked,
+    # and keeping links apart only holds links that formed.
+    people = {1: person(400, moves=((10, 200, 2.0),)), 2: person(100, moves=((10, 200, 2.0),))}
+    got = groups_on(run(people, 200, params=RoleParams(mode="ours", ours_keep_apart=2.0)), 150)
+    assert got == {1: -1, 2: -1}

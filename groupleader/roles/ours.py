@@ -216,7 +216,9 @@ class OurRoles:
         """1 when the two, ``dist`` apart (:meth:`_gap`), are near and co-moving on this frame (both
         were just added); None when the frame is no evidence: a velocity still unknown
         (``ours_wait_velocity``), or both standing with ``ours_standing_links`` off."""
-        if dist > max(self.p.ours_near, self.p.ours_social):
+        key = (min(a.tid, b.tid), max(a.tid, b.tid))
+        keep = self.p.ours_keep_apart if key in self.linked else 0.0
+        if dist > max(self.p.ours_near, self.p.ours_social, keep):
             return 0
         if a.velocity is None or b.velocity is None:
             # Two strangers crossing are near for a few frames before either has a velocity;
@@ -228,8 +230,11 @@ class OurRoles:
             return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
         va, vb = a.velocity / a.height, b.velocity / b.height
         tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
-        if dist <= self.p.ours_near and np.hypot(*(va - vb)) <= tol:
+        in_step = np.hypot(*(va - vb)) <= tol
+        if dist <= self.p.ours_near and in_step:
             return 1
+        if in_step and dist <= keep and a.moving() and b.moving():
+            return None  # a linked pair in step, further apart: a file stretching, not parting
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
 
