@@ -14,7 +14,8 @@ scored against groups.txt by :mod:`groupleader.evaluation.groups` over the whole
 ``--grid``: a few settings of the link parameters, run on every sequence; each sequence in turn
 is the tuning one (best group F1 at 2/3) and the others are reported as unseen. ``--grid pairs``:
 the thresholds of ``tracks.groups=pairs`` (what ``analyze-tracks --pedestrians`` runs), each
-sequence and each two of them tuning in turn, the rest unseen.
+sequence and each two of them tuning in turn, the rest unseen; ``--grid wide``: the same for
+the wide tier (``tracks.pair_wide_*``) on those thresholds' defaults.
 ``--leaders``: the three leadership rules of :mod:`groupleader.evaluation.leadership` on the
 detected groups (how often a leader is named, and how stable it is).
 
@@ -22,6 +23,7 @@ Usage::
 
     PYTHONPATH=. python benchmarks/groups.py --logics paper exponential ours-links --grid --leaders
     PYTHONPATH=. python benchmarks/groups.py --grid pairs --out /tmp/groups2/bench
+    PYTHONPATH=. python benchmarks/groups.py --grid wide --around 1.47 11 0.7
 """
 
 from __future__ import annotations
@@ -71,6 +73,12 @@ FPS = {"ETH": 15.0, "Hotel": 25.0, "Zara01": 25.0}
 PAIR_GRID = {"pair_near": (0.74, 0.81, 0.88, 0.96, 1.03), "pair_velocity_rel": (0.5, 0.8),
              "pair_share": (0.6, 0.7, 0.8), "pair_min_seconds": (1.2, 2.0, 3.2),
              "pair_close": (0.53, 0.59, 0.65, 0.71, 9.0), "pair_far_seconds": (4.0, 6.0, 7.2, 8.0, 10.0)}
+#: ``--grid wide``: the wide tier (``pair_wide_*``) on the default thresholds above; near in
+#: heights (x 1.7 m: 2.0, 2.2, 2.5, 3.0 m; 0: off), seconds in step and share of the walking time.
+WIDE_GRID = {"pair_wide_near": (0.0, 1.18, 1.3, 1.47, 1.76), "pair_wide_seconds": (9.0, 10.0, 11.0, 12.0, 14.0),
+             "pair_wide_share": (0.6, 0.7, 0.8, 0.9)}
+#: Fields whose change needs the pair evidence recomputed; the others are thresholds on it.
+EVIDENCE = ("pair_near", "pair_velocity_rel", "pair_wide_near")
 
 
 class LinkGroups:
@@ -284,51 +292,56 @@ def real_sequences(logics: list[str]) -> str:
     return "\n".join(lines)
 
 
-def pair_scores(sequences: list[str]) -> dict[tuple, dict[str, tuple[float, float]]]:
-    """(group F1 at 2/3, pairwise F1) of every PAIR_GRID setting (a tuple in PAIR_GRID's order) on
-    every sequence, scored on the partition ``tracks.groups=pairs``
+def pair_scores(sequences: list[str], grid: dict = PAIR_GRID) -> dict[tuple, dict[str, tuple[float, float]]]:
+    """(group F1 at 2/3, pairwise F1) of every setting of ``grid`` (a tuple in its order; fields
+    not in it at their defaults) on every sequence, scored on the partition ``tracks.groups=pairs``
     writes (one group per person for the whole file, so the majority partition is the components
-    themselves); the pair evidence is computed once per distance and velocity setting, the
-    thresholds on it re-applied. Each sequence tunes in turn (best of the worse of group F1 at 2/3
-    and pairwise F1) with the others unseen, then each pair of sequences tunes with the third unseen."""
+    themselves); the pair evidence is computed once per setting of the :data:`EVIDENCE` fields,
+    the thresholds on it re-applied."""
     import dataclasses
     import itertools
 
     from groupleader.evaluation.groups import GroupScore, cut, read_true_groups
-    from groupleader.roles.ours_groups import components, judge, pair_links
+    from groupleader.roles.ours_groups import components, judge, judge_wide, pair_links
     from groupleader.trajectories import interpolate, read_trajectories
 
     base = TracksParams()
-    keys = tuple(PAIR_GRID)
+    keys = tuple(grid)
+    slow = [k for k in keys if k in EVIDENCE]
+    fast = [k for k in keys if k not in EVIDENCE]
     scores: dict[tuple, dict[str, tuple[float, float]]] = {}
     for seq in sequences:
         folder = DATA / SEQUENCES[seq]
         traj = interpolate(read_trajectories(folder / "obsmat.txt", params=base), max_gap=base.max_gap)
         truth = read_true_groups(folder / "groups.txt")
         people = sorted(set(traj.ids.tolist()))
-        for near, rel in itertools.product(PAIR_GRID["pair_near"], PAIR_GRID["pair_velocity_rel"]):
-            params = dataclasses.replace(base, pair_near=near, pair_velocity_rel=rel)
+        for values in itertools.product(*(grid[k] for k in slow)):
+            params = dataclasses.replace(base, **dict(zip(slow, values)))
             links, _ = pair_links(traj.frame, traj.ids, traj.xywh, fps=FPS[seq], params=params)
-            for share, secs, close, far in itertools.product(*(PAIR_GRID[k] for k in keys[2:])):
-                rule = dataclasses.replace(params, pair_share=share, pair_min_seconds=secs, pair_close=close,
-                                           pair_far_seconds=far)
-                judged = [dataclasses.replace(k, linked=judge(k, rule)) for k in links]
+            for rest in itertools.product(*(grid[k] for k in fast)):
+                rule = dataclasses.replace(params, **dict(zip(fast, rest)))
+                judged = [dataclasses.replace(k, linked=judge(k, rule), wide_linked=judge_wide(k, rule)) for k in links]
                 pred = [frozenset(c) for c in components(judged, people)]
                 alone = set(people) - {t for c in pred for t in c}
                 score = GroupScore(seq)
                 score.add(pred + [frozenset([t]) for t in sorted(alone)], cut(truth.groups, set(people)))
                 row = score.row()
-                scores.setdefault((near, rel, share, secs, close, far), {})[seq] = (row["Groups@2/3 F1"],
-                                                                                    row["Pairwise F1"])
+                setting = dict(zip(slow, values)) | dict(zip(fast, rest))
+                scores.setdefault(tuple(setting[k] for k in keys), {})[seq] = (row["Groups@2/3 F1"],
+                                                                              row["Pairwise F1"])
     return scores
 
 
-def pairs_grid(sequences: list[str], scores: dict | None = None) -> str:
-    """The tuned / unseen table of :func:`pair_scores` (computed unless given)."""
+def pairs_grid(sequences: list[str], scores: dict | None = None, grid: dict = PAIR_GRID,
+               default: tuple | None = None) -> str:
+    """The tuned / unseen table of :func:`pair_scores` (computed unless given): each sequence
+    tunes in turn (best of the worse of group F1 at 2/3 and pairwise F1) with the others unseen,
+    then each two of them with the third unseen; ``default``: the setting whose spread over
+    its one-step neighbours is reported (the fields' defaults unless given)."""
     import itertools
 
-    scores = pair_scores(sequences) if scores is None else scores
-    keys = tuple(PAIR_GRID)
+    scores = pair_scores(sequences, grid) if scores is None else scores
+    keys = tuple(grid)
     base = TracksParams()
 
     def name(setting) -> str:
@@ -352,19 +365,19 @@ def pairs_grid(sequences: list[str], scores: dict | None = None) -> str:
             lines.append(f"| {' + '.join(tune)} | {name(k)} | {cells(k, tune)} | {cells(k, rest)} |")
     k = best(sequences)
     lines += ["", f"- best worst case over all three (not unseen): {name(k)}: {cells(k)}"]
-    default = tuple(getattr(base, f) for f in keys)
+    default = tuple(getattr(base, f) for f in keys) if default is None else default
     if default in scores:
-        lines.append(f"- the defaults ({name(default)}): {cells(default)}")
+        lines.append(f"- {name(default)}: {cells(default)}")
         # one grid step up or down in one parameter at a time
         steps = []
         for i, key in enumerate(keys):
-            values = PAIR_GRID[key]
+            values = grid[key]
             j = values.index(default[i])
             steps += [default[:i] + (values[m],) + default[i + 1:] for m in (j - 1, j + 1) if 0 <= m < len(values)]
         spread = ", ".join(f"{s} {min(scores[k][s][0] for k in steps):.3f}-{max(scores[k][s][0] for k in steps):.3f}"
                            f" / {min(scores[k][s][1] for k in steps):.3f}-{max(scores[k][s][1] for k in steps):.3f}"
                            for s in sequences)
-        lines.append(f"- spread over the {len(steps)} settings one grid step from the defaults: {spread}")
+        lines.append(f"- spread over the {len(steps)} settings one grid step from it: {spread}")
     return "\n".join(lines)
 
 
@@ -373,9 +386,11 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--logics", nargs="+", default=["paper", "exponential", "ours-links"])
     ap.add_argument("--sequences", nargs="+", default=list(SEQUENCES))
-    ap.add_argument("--grid", nargs="?", const="links", choices=sorted(GRIDS) + ["pairs"],
-                    help="Tune the ours link parameters: links (GRID), pedestrians (PEDESTRIAN_GRID) or "
-                         "pairs (PAIR_GRID, tracks.groups=pairs).")
+    ap.add_argument("--grid", nargs="?", const="links", choices=sorted(GRIDS) + ["pairs", "wide"],
+                    help="Tune the ours link parameters: links (GRID), pedestrians (PEDESTRIAN_GRID), "
+                         "pairs (PAIR_GRID, tracks.groups=pairs) or wide (WIDE_GRID, its wide tier).")
+    ap.add_argument("--around", nargs="*", type=float, default=None,
+                    help="--grid wide: the setting (near, seconds, share) whose neighbours' spread is shown.")
     ap.add_argument("--out", type=Path, default=OUT, help=f"Run folders [default: {OUT}].")
     ap.add_argument("--leaders", action="store_true", help="Leadership rules on the default runs' groups.")
     ap.add_argument("--real", action="store_true", help="Only the four labelled videos (HOG cached in /tmp/groups).")
@@ -394,6 +409,9 @@ def main(argv=None) -> None:
         return
     if args.grid == "pairs":
         print(pairs_grid(args.sequences))
+        return
+    if args.grid == "wide":
+        print(pairs_grid(args.sequences, grid=WIDE_GRID, default=tuple(args.around) if args.around else None))
         return
     jobs = [(s, lg, dict(ours_base) if lg.startswith("ours") else dict(base)) for lg in args.logics
             for s in args.sequences]

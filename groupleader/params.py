@@ -76,7 +76,8 @@ _ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 hog
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
-                  "pair_share:0..1 pair_min_seconds:>=0 pair_close:>=0 pair_far_seconds:>=0")
+                  "pair_share:0..1 pair_min_seconds:>=0 pair_close:>=0 pair_far_seconds:>=0 "
+                  "pair_wide_near:>=0 pair_wide_seconds:>=0 pair_wide_share:0..1")
 _ranges("synth", "width:>=64 height:>=64 fps:>0 noise_sigma:>=0 blur_sigma:>=0 shake_px:>=0")
 #: Fields that name one of a few choices.
 CHOICES = {"motion.deviation_mode": ("spatial", "intensity"), "heading.mode": ("centroid", "body", "axis"),
@@ -846,6 +847,18 @@ class TracksParams:
     #: benchmarks/README.md "Groups on trajectories: pairs in a crowd").
     pair_close: float = 0.59
     pair_far_seconds: float = 6.0
+    #: A wide tier for people the tiers above leave alone: a person with no link of their own
+    #: joins another person or group when, on at least ``pair_wide_share`` of the common walking
+    #: time and for ``pair_wide_seconds`` at least, one member walks within this many heights at
+    #: the velocity tolerance above; it never merges two groups of the tiers above (0 = off).
+    #: Ours: groups of 3-6 in a crowd keep 1.5-2.5 m apart while walking for 10 s and more, two
+    #: groups abreast or a stranger in their flow for that long would be merged by a wide link
+    #: between groups (measured in benchmarks/README.md "Groups on trajectories: groups that
+    #: walk apart"); 1.47 x 1.7 m = 2.5 m is past Hall's 1966 ("The hidden dimension") social
+    #: distance, close phase (1.2-2.1 m), so only the long time in step tells.
+    pair_wide_near: float = 0.0
+    pair_wide_seconds: float = 11.0
+    pair_wide_share: float = 0.7
 
     def __post_init__(self) -> None:
         check_ranges(self)

@@ -15,7 +15,12 @@ flows merge or one overtakes, so at that distance only a longer time together te
 Frames on which both stand are no evidence either way: strangers wait side by side
 at a tram stop, and a group that stops to talk stays the group it was while walking. Groups
 are the connected components of the links (people walking in file join through the one
-between them). Distances are in body heights, as everywhere in the role logics (Hall's
+between them). A wide tier (``pair_wide_near`` > 0) lets a person whom the links above leave
+alone join a person or a group whose member walks with them within ``pair_wide_near`` heights
+on ``pair_wide_share`` of their walking time for ``pair_wide_seconds``: a group of four to six
+spreads over 2-3 m, and only a long time in step tells a member there from a stranger. Such a
+link never joins two groups the links above made: two groups walking abreast, or a group with
+a pair that overtakes it, stay two. Distances are in body heights, as everywhere in the role logics (Hall's
 proxemics scaled by the person's height), so pixel boxes and ground-plane metres compare.
 
 Roles: in each group the leader is the one in front along the group's walking direction by
@@ -43,7 +48,8 @@ from groupleader.types import LEADER, MEMBER, NON_MEMBER, Detections, MotionBox
 class PairLink:
     """One pair's evidence over its common frames: ``walked`` seconds on which either walked,
     ``together`` seconds of those near and co-moving, ``apart`` their median distance (heights)
-    on those; ``linked`` by :func:`judge`."""
+    on those; ``linked`` by :func:`judge`; ``wide`` seconds co-moving within ``pair_wide_near``,
+    ``wide_linked`` by :func:`judge_wide`."""
 
     a: int
     b: int
@@ -51,12 +57,20 @@ class PairLink:
     together: float
     apart: float
     linked: bool = False
+    wide: float = 0.0
+    wide_linked: bool = False
 
 
 def judge(link: PairLink, p: TracksParams) -> bool:
     """The link rule of the module docstring on one pair's evidence."""
     need = p.pair_min_seconds if link.apart <= p.pair_close else max(p.pair_min_seconds, p.pair_far_seconds)
     return link.together > 0 and link.together >= need and link.together >= p.pair_share * link.walked
+
+
+def judge_wide(link: PairLink, p: TracksParams) -> bool:
+    """The wide tier of the module docstring on one pair's evidence (False when it is off)."""
+    return (p.pair_wide_near > 0 and link.wide > 0 and link.wide >= p.pair_wide_seconds
+            and link.wide >= p.pair_wide_share * link.walked)
 
 
 def _tracks(frame: np.ndarray, ids: np.ndarray, xywh: np.ndarray) -> dict[int, tuple]:
@@ -100,6 +114,7 @@ def pair_links(frame: np.ndarray, ids: np.ndarray, xywh: np.ndarray, *, fps: flo
     people = sorted(tracks)
     first = np.array([tracks[t][0][0] for t in people])
     last = np.array([tracks[t][0][-1] for t in people])
+    reach = max(p.pair_near, p.pair_wide_near)
     links = []
     for x, a in enumerate(people):
         overlap = np.flatnonzero((first[x + 1:] <= last[x]) & (last[x + 1:] >= first[x])) + x + 1
@@ -112,21 +127,26 @@ def pair_links(frame: np.ndarray, ids: np.ndarray, xywh: np.ndarray, *, fps: flo
                 continue
             scale = 0.5 * (ha[ia] + hb[ib])
             dist = np.hypot(*(pa[ia] - pb[ib]).T) / scale
-            if dist.min() > p.pair_near:
+            if dist.min() > reach:
                 continue
             sa, sb = np.hypot(*va[ia].T), np.hypot(*vb[ib].T)
             walking = (sa > p.pair_walk) | (sb > p.pair_walk)
             tol = np.maximum(p.pair_velocity_abs, p.pair_velocity_rel * 0.5 * (sa + sb))
-            close = walking & (dist <= p.pair_near) & (np.hypot(*(va[ia] - vb[ib]).T) <= tol)
+            moving = walking & (np.hypot(*(va[ia] - vb[ib]).T) <= tol)
+            close = moving & (dist <= p.pair_near)
             apart = float(np.median(dist[close])) if close.any() else float("inf")
             link = PairLink(a, b, float(walking.sum() / fps), float(close.sum() / fps), apart)
             link.linked = judge(link, p)
+            if p.pair_wide_near > 0:
+                link.wide = float((moving & (dist <= p.pair_wide_near)).sum() / fps)
+                link.wide_linked = judge_wide(link, p)
             links.append(link)
     return links, tracks
 
 
 def components(links: list[PairLink], people: list[int]) -> list[list[int]]:
-    """Connected components (size >= 2) of the linked pairs, each sorted, by lowest id."""
+    """Connected components (size >= 2) of the linked pairs, then each person without a link
+    joined through their longest wide-tier link (module docstring); each sorted, by lowest id."""
     parent = {t: t for t in people}
 
     def root(t: int) -> int:
@@ -135,11 +155,25 @@ def components(links: list[PairLink], people: list[int]) -> list[list[int]]:
             t = parent[t]
         return t
 
+    def join(a: int, b: int) -> None:
+        ra, rb = root(a), root(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+
     for link in links:
         if link.linked:
-            ra, rb = root(link.a), root(link.b)
-            if ra != rb:
-                parent[max(ra, rb)] = min(ra, rb)
+            join(link.a, link.b)
+    grouped = {t for link in links if link.linked for t in (link.a, link.b)}
+    # Each person without a link joins through their longest wide link only: one link per such
+    # person can join them to one group, never two groups to each other.
+    best: dict[int, PairLink] = {}
+    for link in links:
+        if link.wide_linked:
+            for t in (link.a, link.b):
+                if t not in grouped and (t not in best or link.wide > best[t].wide):
+                    best[t] = link
+    for link in best.values():
+        join(link.a, link.b)
     comps: dict[int, list[int]] = {}
     for t in people:
         comps.setdefault(root(t), []).append(t)
@@ -213,6 +247,8 @@ def decide(frame: np.ndarray, ids: np.ndarray, xywh: np.ndarray, *, fps: float,
     for link in links:
         if link.linked:
             together[group_of[link.a]] += link.together
+        elif link.wide_linked and group_of.get(link.a) == group_of.get(link.b):
+            together[group_of[link.a]] += link.wide
     leader_of = {}
     for g, members in enumerate(groups):
         leader = front_leader(members, evidence, roles)
