@@ -15,7 +15,7 @@ scored against groups.txt by :mod:`groupleader.evaluation.groups` over the whole
 is the tuning one (best group F1 at 2/3) and the others are reported as unseen. ``--grid pairs``:
 the thresholds of ``tracks.groups=pairs`` (what ``analyze-tracks --pedestrians`` runs), each
 sequence and each two of them tuning in turn, the rest unseen; ``--grid wide``: the same for
-the wide tier (``tracks.pair_wide_*``) on those thresholds' defaults.
+the wide tier (``tracks.pair_wide_*``) on those thresholds' defaults; ``--grid joint``: both.
 ``--leaders``: the three leadership rules of :mod:`groupleader.evaluation.leadership` on the
 detected groups (how often a leader is named, and how stable it is).
 
@@ -77,6 +77,12 @@ PAIR_GRID = {"pair_near": (0.74, 0.81, 0.88, 0.96, 1.03), "pair_velocity_rel": (
 #: heights (x 1.7 m: 2.0, 2.2, 2.5, 3.0 m; 0: off), seconds in step and share of the walking time.
 WIDE_GRID = {"pair_wide_near": (0.0, 1.18, 1.3, 1.47, 1.76), "pair_wide_seconds": (9.0, 10.0, 11.0, 12.0, 14.0),
              "pair_wide_share": (0.6, 0.7, 0.8, 0.9)}
+#: ``--grid joint``: the wide tier with the thresholds of the tiers before it around their
+#: defaults (a wide tier may let those be stricter).
+JOINT_GRID = {"pair_near": (0.81, 0.88, 0.96), "pair_share": (0.6, 0.7, 0.8), "pair_close": (0.53, 0.59, 0.65),
+              "pair_far_seconds": (6.0, 7.2, 8.0), "pair_wide_near": (0.0, 1.3, 1.47),
+              "pair_wide_seconds": (10.0, 11.0, 12.0), "pair_wide_share": (0.6, 0.7, 0.9)}
+GRID_CHOICES = {"pairs": PAIR_GRID, "wide": WIDE_GRID, "joint": JOINT_GRID}
 #: Fields whose change needs the pair evidence recomputed; the others are thresholds on it.
 EVIDENCE = ("pair_near", "pair_velocity_rel", "pair_wide_near")
 
@@ -386,12 +392,15 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--logics", nargs="+", default=["paper", "exponential", "ours-links"])
     ap.add_argument("--sequences", nargs="+", default=list(SEQUENCES))
-    ap.add_argument("--grid", nargs="?", const="links", choices=sorted(GRIDS) + ["pairs", "wide"],
+    ap.add_argument("--grid", nargs="?", const="links", choices=sorted(GRIDS) + sorted(GRID_CHOICES),
                     help="Tune the ours link parameters: links (GRID), pedestrians (PEDESTRIAN_GRID), "
-                         "pairs (PAIR_GRID, tracks.groups=pairs) or wide (WIDE_GRID, its wide tier).")
+                         "pairs (PAIR_GRID, tracks.groups=pairs), wide (WIDE_GRID, its wide tier) or joint "
+                         "(JOINT_GRID, both).")
     ap.add_argument("--around", nargs="*", type=float, default=None,
-                    help="--grid wide: the setting (near, seconds, share) whose neighbours' spread is shown.")
+                    help="pairs, wide, joint grids: the setting (in the grid's order) whose neighbours' "
+                         "spread is shown [default: the defaults].")
     ap.add_argument("--out", type=Path, default=OUT, help=f"Run folders [default: {OUT}].")
+    ap.add_argument("--scores", type=Path, help="pairs, wide, joint grids: every setting's scores to this JSON file.")
     ap.add_argument("--leaders", action="store_true", help="Leadership rules on the default runs' groups.")
     ap.add_argument("--real", action="store_true", help="Only the four labelled videos (HOG cached in /tmp/groups).")
     ap.add_argument("--workers", type=int, default=1)
@@ -407,11 +416,12 @@ def main(argv=None) -> None:
     if args.real:
         print(real_sequences(args.logics))
         return
-    if args.grid == "pairs":
-        print(pairs_grid(args.sequences))
-        return
-    if args.grid == "wide":
-        print(pairs_grid(args.sequences, grid=WIDE_GRID, default=tuple(args.around) if args.around else None))
+    if args.grid in GRID_CHOICES:
+        grid = GRID_CHOICES[args.grid]
+        scores = pair_scores(args.sequences, grid)
+        if args.scores:
+            args.scores.write_text(json.dumps({"keys": list(grid), "scores": [[list(k), v] for k, v in scores.items()]}))
+        print(pairs_grid(args.sequences, scores, grid=grid, default=tuple(args.around) if args.around else None))
         return
     jobs = [(s, lg, dict(ours_base) if lg.startswith("ours") else dict(base)) for lg in args.logics
             for s in args.sequences]
