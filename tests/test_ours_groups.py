@@ -11,7 +11,8 @@ from click.testing import CliRunner
 
 from groupleader.cli import cli
 from groupleader.params import RoleParams, TracksParams
-from groupleader.roles.ours_groups import PairLink, components, decide, front_leader, judge, pair_links, velocities
+from groupleader.roles.ours_groups import (PairLink, components, decide, front_leader, judge, judge_wide, pair_links,
+                                          velocities)
 
 H = 170.0  # a 1.7 m person in the 100-units-per-metre boxes of obsmat input
 
@@ -166,3 +167,44 @@ def test_frame_rate_from_the_obsmat_sample_step(tmp_path):
                               "--out", str(tmp_path / "s")])
     meta = json.loads((tmp_path / "s" / "params.json").read_text())
     assert meta["source"]["fps"] == 30.0 and meta["params"]["tracks"]["sample_seconds"] == 0.0
+
+
+WIDE = TracksParams(pair_wide_near=1.47, pair_wide_seconds=11.0, pair_wide_share=0.7)  # 2.5 m
+
+
+def test_judge_wide_time_and_share_of_walking_time():
+    assert judge_wide(PairLink(1, 2, walked=12.0, together=0.0, apart=9.0, wide=11.0), WIDE)
+    assert not judge_wide(PairLink(1, 2, walked=12.0, together=0.0, apart=9.0, wide=10.9), WIDE)  # under 11 s
+    assert not judge_wide(PairLink(1, 2, walked=20.0, together=0.0, apart=9.0, wide=13.0), WIDE)  # 65 % < 70 %
+    off = TracksParams(pair_wide_seconds=0.0, pair_wide_share=0.0)  # pair_wide_near 0: off whatever the rest
+    assert not judge_wide(PairLink(1, 2, walked=12.0, together=0.0, apart=9.0, wide=12.0), off)
+
+
+def _groups(people, seconds, params, fps=25.0):
+    frames = np.arange(1, int(seconds * fps) + 1)
+    links, tracks = pair_links(*_rows(people, frames), fps=fps, params=params)
+    return components(links, sorted(tracks))
+
+
+@pytest.mark.parametrize("fps", [15.0, 25.0])
+def test_wide_tier_joins_a_member_two_metres_off_after_eleven_seconds(fps):
+    # a pair abreast 0.8 m apart and a third 2.0 m beside it (1.18 heights: past pair_near), in step
+    people = {1: _walk(0.0, fps=fps), 2: _walk(0.8, fps=fps), 3: _walk(2.8, fps=fps)}
+    assert _groups(people, 12.0, TracksParams(), fps) == [[1, 2]]  # off (the default): 3 walks alone
+    assert _groups(people, 12.0, WIDE, fps) == [[1, 2, 3]]
+    assert _groups(people, 10.0, WIDE, fps) == [[1, 2]]  # 10 s in step: not long enough
+    # 3.0 m beside (1.76 heights, past pair_wide_near): alone however long
+    far = {**people, 3: _walk(3.8, fps=fps)}
+    assert _groups(far, 20.0, WIDE, fps) == [[1, 2]]
+
+
+def test_wide_tier_never_joins_two_groups():
+    # two pairs abreast 2.0 m apart for 14 s: two groups, as the tiers before say
+    pairs = {1: _walk(0.0), 2: _walk(0.8), 3: _walk(2.8), 4: _walk(3.6)}
+    assert _groups(pairs, 14.0, WIDE) == [[1, 2], [3, 4]]
+    # a lone walker 2.0 m from each of two pairs joins one of them (its first longest link), and
+    # the pairs stay apart
+    between = {1: _walk(0.0), 2: _walk(0.8), 3: _walk(2.8), 4: _walk(4.8), 5: _walk(5.6)}
+    assert _groups(between, 14.0, WIDE) == [[1, 2, 3], [4, 5]]
+    # two lone walkers 2.0 m apart in step: a pair of the wide tier
+    assert _groups({1: _walk(0.0), 2: _walk(2.0)}, 14.0, WIDE) == [[1, 2]]
