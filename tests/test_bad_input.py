@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import cv2
@@ -163,8 +164,12 @@ def test_interrupted_analyze_keeps_partial_results(tmp_path, sig):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen([sys.executable, "-m", "groupleader", "analyze", str(folder), "--out", str(out),
                              "-q", "--no-video"], env=env, stderr=subprocess.PIPE, text=True)
-    # Wait until the run is under way (its tables exist in the folder it is written into), then interrupt it.
-    for _ in range(600):
+    # Wait until the run is under way (its tables exist in the folder it is written into), then
+    # interrupt it. The wait is bounded by time, not by a count of polls: on a loaded machine
+    # the interpreter and OpenCV can take tens of seconds to start, and a signal that arrives
+    # during start-up tests nothing of the run.
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
         if (tmp_path / ".run.incoming" / "detections.csv.partial").exists():
             break
         try:
