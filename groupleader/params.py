@@ -779,6 +779,14 @@ class RoleParams:
     #: strangers wait side by side (ours: measured in benchmarks/README.md "Groups on
     #: trajectories: standing people and the person tracker on video").
     ours_standing_links: bool = True
+    #: Walking together means one depth (ours: a walker in the near lane of TUD-Campus was linked
+    #: to the far-lane pair; benchmarks/README.md "Role stability: walkers in another lane").
+    #: True: co-moving compares the image velocities at the pair's mean height, the scale of
+    #: their gap, not each at its own (at one pace the image speed grows as 1/depth, so a nearer
+    #: walker has the far pair's speed in his own heights per frame, not in theirs); and two
+    #: walkers whose depth ratio, the geometric mean of their box-height ratio and image-speed
+    #: ratio (motion parallax), exceeds ``ours_height_ratio`` are not co-moving.
+    ours_one_depth: bool = False
 
 
 @dataclass(frozen=True)

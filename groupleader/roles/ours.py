@@ -226,12 +226,28 @@ class OurRoles:
             return int(dist <= self.p.ours_near)
         if not a.moving() and not b.moving():
             return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
-        va, vb = a.velocity / a.height, b.velocity / b.height
+        if self.p.ours_one_depth:  # one scale for the pair, as in the gap: one depth, one image velocity
+            scale = 0.5 * (a.height + b.height)
+            va, vb = a.velocity / scale, b.velocity / scale
+        else:
+            va, vb = a.velocity / a.height, b.velocity / b.height
         tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
-        if dist <= self.p.ours_near and np.hypot(*(va - vb)) <= tol:
+        if dist <= self.p.ours_near and np.hypot(*(va - vb)) <= tol and self._one_depth(a, b):
             return 1
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
+
+    def _one_depth(self, a: TrackEvidence, b: TrackEvidence) -> bool:
+        """False when ``ours_one_depth`` and two walkers are at depths more than
+        ``ours_height_ratio`` apart by the geometric mean of two estimates of their depth ratio:
+        the box heights (one stature: height ~ 1/depth) and the image speeds (one walking pace:
+        image speed ~ 1/depth, motion parallax). The speeds come from the box centres alone, so
+        they still tell depths apart when HOG sizes one box wrongly (a box on two people)."""
+        if not self.p.ours_one_depth or not (a.moving() and b.moving()):
+            return True
+        speeds = float(np.hypot(*a.velocity)) / max(float(np.hypot(*b.velocity)), 1e-9)
+        ratio = float(np.sqrt(a.height / b.height * speeds))
+        return max(ratio, 1.0 / ratio) <= self.p.ours_height_ratio
 
     def _prune(self, frame: int) -> None:
         gone = [t for t, ev in self.tracks.items() if ev.last_seen < frame - self.forget]
