@@ -232,3 +232,51 @@ def test_walking_together_links_whatever_standing_links_says():
     for f in (60, 130):
         g = groups_on(released, f)
         assert g[1] == g[2] >= 0
+
+
+def test_walker_in_a_nearer_lane_is_not_linked_to_the_far_pair():
+    # A far-lane pair (160 px boxes, 4 px/frame) and a walker in the near lane at the same pace:
+    # 1.7 times nearer, so 1.7 times as fast in the image, but HOG sizes his box only 1.3 times
+    # theirs (inside the height gate) and his speed in his own heights per frame is theirs. He
+    # closes in on them in the image for over 100 frames, within 0.9 heights of both.
+    walk = ((1, 150, 4.0),)
+    people = {1: person(300, 370, moves=walk, height=160), 2: person(360, 378, moves=walk, height=160),
+              3: person(60, 440, moves=((1, 150, 6.8),), height=208)}
+    today = roles_on(run(people, 150), 110)
+    assert today[3] in (LEADER, MEMBER) and today[1] in (LEADER, MEMBER)
+    released = run(people, 150, params=RoleParams(mode="ours", ours_one_depth=True))
+    one_depth, groups = roles_on(released, 110), groups_on(released, 110)
+    assert one_depth[3] == NON_MEMBER and groups[3] == -1
+    assert {one_depth[1], one_depth[2]} == {LEADER, MEMBER}  # 2 walks 60 px (0.375 heights) ahead
+    assert groups[1] == groups[2] >= 0
+
+
+def test_pair_with_one_box_sized_too_big_is_still_linked():
+    # Two people walking abreast at one image speed; HOG's box on one of them is 1.3 times the
+    # other's (a box covering two people). The image speeds say one depth, so the depth ratio
+    # (geometric mean of 1.3 and 1.0, 1.14) passes and they stay a group.
+    walk = ((1, 150, 4.0),)
+    people = {1: person(300, 360, moves=walk, height=150), 2: person(380, 380, moves=walk, height=195)}
+    for params in (RoleParams(mode="ours"), RoleParams(mode="ours", ours_one_depth=True)):
+        g = groups_on(run(people, 150, params=params), 110)
+        assert g[1] == g[2] >= 0
+
+
+def test_one_depth_is_the_geometric_mean_of_height_and_image_speed_ratios():
+    # Heights 208 / 160 = 1.3 and image speeds 6.8 / 4.0 = 1.7: depth ratio sqrt(1.3 * 1.7) =
+    # 1.487, beyond the 1.4 gate and inside a 1.5 one.
+    from groupleader.roles.ours_tracks import TrackEvidence
+
+    def walker(tid, h, speed, params):
+        ev = TrackEvidence(tid, params=params)
+        for f in range(1, 13):
+            ev.add(f, np.array([100.0 + speed * f, 400.0 - h, h / 2, h]), 0.1, False)
+        return ev
+
+    for ratio, same in ((1.4, False), (1.5, True)):
+        p = RoleParams(mode="ours", ours_one_depth=True, ours_height_ratio=ratio)
+        logic = OurRoles(params=p)
+        assert logic._one_depth(walker(1, 208, 6.8, p), walker(2, 160, 4.0, p)) is same
+        assert logic._one_depth(walker(2, 160, 4.0, p), walker(1, 208, 6.8, p)) is same
+    off = RoleParams(mode="ours")
+    assert OurRoles(params=off)._one_depth(walker(1, 208, 6.8, off), walker(2, 160, 4.0, off)) is True
