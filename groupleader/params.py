@@ -786,7 +786,7 @@ class RoleParams:
     #: walker has the far pair's speed in his own heights per frame, not in theirs); and two
     #: walkers whose depth ratio, the geometric mean of their box-height ratio and image-speed
     #: ratio (motion parallax), exceeds ``ours_height_ratio`` are not co-moving.
-    ours_one_depth: bool = False
+    ours_one_depth: bool = True
 
 
 @dataclass(frozen=True)

@@ -242,8 +242,8 @@ def test_walker_in_a_nearer_lane_is_not_linked_to_the_far_pair():
     walk = ((1, 150, 4.0),)
     people = {1: person(300, 370, moves=walk, height=160), 2: person(360, 378, moves=walk, height=160),
               3: person(60, 440, moves=((1, 150, 6.8),), height=208)}
-    today = roles_on(run(people, 150), 110)
-    assert today[3] in (LEADER, MEMBER) and today[1] in (LEADER, MEMBER)
+    own_scale = roles_on(run(people, 150, params=RoleParams(mode="ours", ours_one_depth=False)), 110)
+    assert own_scale[3] in (LEADER, MEMBER) and own_scale[1] in (LEADER, MEMBER)
     released = run(people, 150, params=RoleParams(mode="ours", ours_one_depth=True))
     one_depth, groups = roles_on(released, 110), groups_on(released, 110)
     assert one_depth[3] == NON_MEMBER and groups[3] == -1
@@ -257,7 +257,7 @@ def test_pair_with_one_box_sized_too_big_is_still_linked():
     # (geometric mean of 1.3 and 1.0, 1.14) passes and they stay a group.
     walk = ((1, 150, 4.0),)
     people = {1: person(300, 360, moves=walk, height=150), 2: person(380, 380, moves=walk, height=195)}
-    for params in (RoleParams(mode="ours"), RoleParams(mode="ours", ours_one_depth=True)):
+    for params in (RoleParams(mode="ours", ours_one_depth=False), RoleParams(mode="ours", ours_one_depth=True)):
         g = groups_on(run(people, 150, params=params), 110)
         assert g[1] == g[2] >= 0
 
@@ -278,5 +278,5 @@ def test_one_depth_is_the_geometric_mean_of_height_and_image_speed_ratios():
         logic = OurRoles(params=p)
         assert logic._one_depth(walker(1, 208, 6.8, p), walker(2, 160, 4.0, p)) is same
         assert logic._one_depth(walker(2, 160, 4.0, p), walker(1, 208, 6.8, p)) is same
-    off = RoleParams(mode="ours")
+    off = RoleParams(mode="ours", ours_one_depth=False)
     assert OurRoles(params=off)._one_depth(walker(1, 208, 6.8, off), walker(2, 160, 4.0, off)) is True
