@@ -9,7 +9,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
 * **Groups** (4.2 "a set of people having one leader and his/her current followers"): two people
   are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly near
   (bottom-centre distance <= ``ours_near`` mean heights, heights within ``ours_height_ratio``) and
-  co-moving (velocity difference small, both standing counts), with hysteresis
+  co-moving (velocity difference small, both standing counts; walkers at one depth by their
+  heights and image speeds, ``ours_one_depth``), with hysteresis
   (``ours_affinity_off``). Groups merge by average linkage (``ours_group_linkage``), so one
   link cannot chain strangers into a group. Every group gets a persistent id
   (``Detections.group_ids``, kept by the majority of its members) and a leader where the
