@@ -789,6 +789,14 @@ class RoleParams:
     #: few near frames are outweighed by the in-step frames further apart (ours: measured in
     #: benchmarks/README.md "Role stability: a file that stretches").
     ours_keep_apart: float = 2.0
+    #: Walking together means one depth (ours: a walker in the near lane of TUD-Campus was linked
+    #: to the far-lane pair; benchmarks/README.md "Role stability: walkers in another lane").
+    #: True: co-moving compares the image velocities at the pair's mean height, the scale of
+    #: their gap, not each at its own (at one pace the image speed grows as 1/depth, so a nearer
+    #: walker has the far pair's speed in his own heights per frame, not in theirs); and two
+    #: walkers whose depth ratio, the geometric mean of their box-height ratio and image-speed
+    #: ratio (motion parallax), exceeds ``ours_height_ratio`` are not co-moving.
+    ours_one_depth: bool = True
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
 * **Groups** (4.2 "a set of people having one leader and his/her current followers"): two people
   are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly near
   (bottom-centre distance <= ``ours_near`` mean heights, heights within ``ours_height_ratio``) and
-  co-moving (velocity difference small, both standing counts), with hysteresis
+  co-moving (velocity difference small, both standing counts; walkers at one depth by their
+  heights and image speeds, ``ours_one_depth``), with hysteresis
   (``ours_affinity_off``). Groups merge by average linkage (``ours_group_linkage``), so one
   link cannot chain strangers into a group. Every group gets a persistent id
   (``Detections.group_ids``, kept by the majority of its members) and a leader where the
@@ -228,15 +229,32 @@ class OurRoles:
             return int(dist <= self.p.ours_near)
         if not a.moving() and not b.moving():
             return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
-        va, vb = a.velocity / a.height, b.velocity / b.height
+        if self.p.ours_one_depth:  # one scale for the pair, as in the gap: one depth, one image velocity
+            scale = 0.5 * (a.height + b.height)
+            va, vb = a.velocity / scale, b.velocity / scale
+        else:
+            va, vb = a.velocity / a.height, b.velocity / b.height
         tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
-        in_step = np.hypot(*(va - vb)) <= tol
+        # In step: co-moving at one depth (a walker in another lane can match the pair's pace).
+        in_step = np.hypot(*(va - vb)) <= tol and self._one_depth(a, b)
         if dist <= self.p.ours_near and in_step:
             return 1
         if in_step and dist <= keep and a.moving() and b.moving():
             return None  # a linked pair in step, further apart: a file stretching, not parting
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
+
+    def _one_depth(self, a: TrackEvidence, b: TrackEvidence) -> bool:
+        """False when ``ours_one_depth`` and two walkers are at depths more than
+        ``ours_height_ratio`` apart by the geometric mean of two estimates of their depth ratio:
+        the box heights (one stature: height ~ 1/depth) and the image speeds (one walking pace:
+        image speed ~ 1/depth, motion parallax). The speeds come from the box centres alone, so
+        they still tell depths apart when HOG sizes one box wrongly (a box on two people)."""
+        if not self.p.ours_one_depth or not (a.moving() and b.moving()):
+            return True
+        speeds = float(np.hypot(*a.velocity)) / max(float(np.hypot(*b.velocity)), 1e-9)
+        ratio = float(np.sqrt(a.height / b.height * speeds))
+        return max(ratio, 1.0 / ratio) <= self.p.ours_height_ratio
 
     def _prune(self, frame: int) -> None:
         gone = [t for t, ev in self.tracks.items() if ev.last_seen < frame - self.forget]
