@@ -11,7 +11,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   (bottom-centre distance <= ``ours_near`` mean heights, heights within ``ours_height_ratio``) and
   co-moving (velocity difference small, both standing counts; walkers at one depth by their
   heights and image speeds, ``ours_one_depth``), with hysteresis
-  (``ours_affinity_off``). Groups merge by average linkage (``ours_group_linkage``), so one
+  (``ours_affinity_off``); a linked pair still in step up to ``ours_keep_apart`` heights apart
+  keeps its link (a file of visitors stretches behind its guide). Groups merge by average linkage (``ours_group_linkage``), so one
   link cannot chain strangers into a group. Every group gets a persistent id
   (``Detections.group_ids``, kept by the majority of its members) and a leader where the
   evidence supports one; the first ``ours_role_groups`` (the one together longest keeps the
