@@ -217,7 +217,8 @@ class OurRoles:
     def _linked_now(self, a: TrackEvidence, b: TrackEvidence, dist: float) -> int | None:
         """1 when the two, ``dist`` apart (:meth:`_gap`), are near and co-moving on this frame (both
         were just added); None when the frame is no evidence: a velocity still unknown
-        (``ours_wait_velocity``), or both standing with ``ours_standing_links`` off."""
+        (``ours_wait_velocity``), both standing with ``ours_standing_links`` off, or a linked pair
+        walking in step further apart than ``ours_near`` (up to ``ours_keep_apart``)."""
         key = (min(a.tid, b.tid), max(a.tid, b.tid))
         keep = self.p.ours_keep_apart if key in self.linked else 0.0
         if dist > max(self.p.ours_near, self.p.ours_social, keep):
