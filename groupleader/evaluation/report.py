@@ -86,7 +86,7 @@ def provenance_line(evals: Sequence[VideoEvaluation], label: str = "") -> str:
     rate = _grouped({k: v[1] for k, v in info.items()})
     line = (f"Scored{' ' + label if label else ''}: role logic {_grouped({k: v[0] for k, v in info.items()})}; "
             f"sampling rate {rate} (every N-th labelled frame kept); "
-            f"parameters {_grouped({k: v[2] for k, v in info.items()})} (hash of params.json's params).")
+            f"parameters {_grouped({k: v[2] for k, v in info.items()})} (short hash of the analysis parameters, as params.json holds them).")
     unchecked = [f"{ev.name} ({ev.provenance.problem})" for ev in evals if ev.provenance and not ev.provenance.checked]
     if unchecked:
         line += " Scored unchecked (--allow-partial): " + "; ".join(unchecked) + "."
