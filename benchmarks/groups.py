@@ -298,6 +298,20 @@ def real_sequences(logics: list[str]) -> str:
     return "\n".join(lines)
 
 
+def partition_scores(links: list, people: list[int], truth, name: str = "") -> tuple[float, float]:
+    """(group F1 at 2/3, pairwise F1) of the components of ``links`` over ``people`` (everyone
+    not in a component alone) against ``truth`` (``read_true_groups``), cut to ``people``."""
+    from groupleader.evaluation.groups import GroupScore, cut
+    from groupleader.roles.ours_groups import components
+
+    pred = [frozenset(c) for c in components(links, people)]
+    alone = set(people) - {t for c in pred for t in c}
+    score = GroupScore(name)
+    score.add(pred + [frozenset([t]) for t in sorted(alone)], cut(truth.groups, set(people)))
+    row = score.row()
+    return row["Groups@2/3 F1"], row["Pairwise F1"]
+
+
 def pair_scores(sequences: list[str], grid: dict = PAIR_GRID) -> dict[tuple, dict[str, tuple[float, float]]]:
     """(group F1 at 2/3, pairwise F1) of every setting of ``grid`` (a tuple in its order; fields
     not in it at their defaults) on every sequence, scored on the partition ``tracks.groups=pairs``
@@ -307,8 +321,8 @@ def pair_scores(sequences: list[str], grid: dict = PAIR_GRID) -> dict[tuple, dic
     import dataclasses
     import itertools
 
-    from groupleader.evaluation.groups import GroupScore, cut, read_true_groups
-    from groupleader.roles.ours_groups import components, judge, judge_wide, pair_links
+    from groupleader.evaluation.groups import read_true_groups
+    from groupleader.roles.ours_groups import judge, judge_wide, pair_links
     from groupleader.trajectories import interpolate, read_trajectories
 
     base = TracksParams()
@@ -327,14 +341,9 @@ def pair_scores(sequences: list[str], grid: dict = PAIR_GRID) -> dict[tuple, dic
             for rest in itertools.product(*(grid[k] for k in fast)):
                 rule = dataclasses.replace(params, **dict(zip(fast, rest)))
                 judged = [dataclasses.replace(k, linked=judge(k, rule), wide_linked=judge_wide(k, rule)) for k in links]
-                pred = [frozenset(c) for c in components(judged, people)]
-                alone = set(people) - {t for c in pred for t in c}
-                score = GroupScore(seq)
-                score.add(pred + [frozenset([t]) for t in sorted(alone)], cut(truth.groups, set(people)))
-                row = score.row()
                 setting = dict(zip(slow, values)) | dict(zip(fast, rest))
-                scores.setdefault(tuple(setting[k] for k in keys), {})[seq] = (row["Groups@2/3 F1"],
-                                                                              row["Pairwise F1"])
+                scores.setdefault(tuple(setting[k] for k in keys), {})[seq] = partition_scores(judged, people, truth,
+                                                                                              seq)
     return scores
 
 

@@ -28,11 +28,11 @@ for p in (ROOT, ROOT / "benchmarks"):
     if str(p) not in sys.path:
         sys.path.insert(0, str(p))
 
-from groups import DATA, FPS, SEQUENCES  # noqa: E402
+from groups import DATA, FPS, SEQUENCES, partition_scores  # noqa: E402
 
-from groupleader.evaluation.groups import GroupScore, cut, read_true_groups  # noqa: E402
+from groupleader.evaluation.groups import read_true_groups  # noqa: E402
 from groupleader.params import TracksParams  # noqa: E402
-from groupleader.roles.ours_groups import PairLink, components, pair_links  # noqa: E402
+from groupleader.roles.ours_groups import PairLink, pair_links  # noqa: E402
 from groupleader.trajectories import interpolate, read_trajectories  # noqa: E402
 
 WIDE = {"pair_wide_near": 1.47, "pair_wide_seconds": 11.0, "pair_wide_share": 0.7}
@@ -59,15 +59,6 @@ def standing(tracks: dict, p: TracksParams, fps: float, near: float, seconds: fl
     return out
 
 
-def pairwise(links: list[PairLink], people: list[int], truth) -> tuple[float, float]:
-    pred = [frozenset(c) for c in components(links, people)]
-    alone = set(people) - {t for c in pred for t in c}
-    score = GroupScore("")
-    score.add(pred + [frozenset([t]) for t in sorted(alone)], cut(truth.groups, set(people)))
-    row = score.row()
-    return row["Groups@2/3 F1"], row["Pairwise F1"]
-
-
 def main() -> None:
     base = TracksParams()
     wide = dataclasses.replace(base, **WIDE)
@@ -79,13 +70,14 @@ def main() -> None:
         links, tracks = pair_links(traj.frame, traj.ids, traj.xywh, fps=FPS[seq], params=wide)
         off = [dataclasses.replace(k, wide_linked=False) for k in links]
         merged = [dataclasses.replace(k, linked=k.linked or k.wide_linked) for k in links]
-        rows.setdefault("defaults (wide tier off)", {})[seq] = pairwise(off, people, truth)
-        rows.setdefault("wide tier, people without a link only (the code)", {})[seq] = pairwise(links, people, truth)
-        rows.setdefault("wide tier as a plain link (merge)", {})[seq] = pairwise(merged, people, truth)
+        rows.setdefault("defaults (wide tier off)", {})[seq] = partition_scores(off, people, truth)
+        rows.setdefault("wide tier, people without a link only (the code)", {})[seq] = partition_scores(links, people,
+                                                                                                     truth)
+        rows.setdefault("wide tier as a plain link (merge)", {})[seq] = partition_scores(merged, people, truth)
         for near, seconds in ((1.0, 5.0), (1.25, 5.0), (1.25, 8.0)):
             extra = standing(tracks, base, FPS[seq], near, seconds)
             rows.setdefault(f"standing within {near} m for {seconds:g} s, arrived and left together", {})[seq] = \
-                pairwise(off + extra, people, truth)
+                partition_scores(off + extra, people, truth)
     print("| rule | " + " | ".join(SEQUENCES) + " |\n|---|" + "---|" * len(SEQUENCES))
     for name, by in rows.items():
         print(f"| {name} | " + " | ".join(f"{by[s][0]:.3f} / {by[s][1]:.3f}" for s in SEQUENCES) + " |")
