@@ -18,8 +18,11 @@ histograms in 4x4 cells (as fDSST, Danelljan et al. TPAMI 2017) plus lightness a
 channels (Lab a*, b*: crossing pedestrians differ more in colour than in shape), use the paper's
 Gaussian target, lambda 0.01 and 33 scales, interpolate both peaks, and correlate
 a second time at the estimate (``refine_steps``) for sub-pixel accuracy. All parameters are in
-:class:`groupleader.params.DSSTParams`. Known limit: like the paper's method, the scale filter
-under-reacts to changes below about half a step (1%/frame), which then lag.
+:class:`groupleader.params.DSSTParams`. The scale filter follows slow changes (a quarter of a step,
+0.5 %/frame, within 2 % over 30 frames) and ignores a walker's stride (both checked on synthetic scenes).
+Known limit: with the chip bounded to ``max_chip_area``, a tall person's cells are ~15 image px,
+and motions well under a cell (a few px a frame) are under-estimated (correlation peaks lock to
+whole cells), so a slow walker is followed ~1-2 px behind.
 """
 
 from __future__ import annotations

@@ -188,3 +188,44 @@ def test_likeness_leaves_the_padding_out():
     assert tracker.likeness(moved, (153, 90, 30, 60)) > 0.6
     box, _ = tracker.update(background)  # the person has gone; the box stays on the background
     assert tracker.likeness(background, box) < tracker.similarity(background, box) - 0.03
+
+
+@pytest.mark.parametrize("rate", [1.005, 1 / 1.005])
+def test_slow_scale_ramp_followed_without_lag(rate):
+    """A person-shaped (150 x 50) texture growing or shrinking by 0.5 % a frame, a quarter of a
+    scale step, for 30 frames: a filter that under-reacted to sub-step changes would fall behind
+    by up to 15 %; ours stays within 2 % of the true height on every frame."""
+    tex = _texture(2, size=(150, 50))
+    tracker = DSSTTracker()
+    tracker.init(_scene(tex, 200, 200, size=(400, 400)), _box(tex, 200, 200))
+    errors = []
+    for t in range(1, 31):
+        box, _ = tracker.update(_scene(tex, 200, 200, rate**t, size=(400, 400)))
+        errors.append(np.log(box[3] / (150 * rate**t)))
+    assert np.abs(errors).max() < 0.02, np.round(errors, 3)
+
+
+def test_stride_does_not_inflate_the_box():
+    """A figure walking 5 px a frame at a constant 140 px height, legs scissoring (the stride
+    widens and narrows its silhouette twice a gait cycle): the isotropic scale filter must not
+    read the wider silhouette as a larger person (the tight box's width swings 43-59 px here). Its
+    box height stays within 2 % of the first (dlib's correlation_tracker: 2.3 %)."""
+    from groupleader.synth.figure import FigureStyle, Pose, draw_labels, paste, patch_box
+
+    rng = np.random.default_rng(0)
+    background = cv2.GaussianBlur((rng.random((300, 400, 3)) * 255).astype(np.uint8), (0, 0), 4.0)
+    style = FigureStyle(height=140, build=1.0, skin=(120, 150, 200), hair=(30, 30, 40), shirt=(40, 90, 160),
+                        trousers=(60, 50, 45), shoes=(20, 20, 20))
+
+    def frame(t):
+        x = 100 + 5.0 * t
+        labels, x0, y0 = draw_labels(style, Pose(x=x, y=230, phase=2 * np.pi * 5.0 * t / 70.0, swing=1.0))
+        img = background.copy()
+        paste(img, np.zeros(img.shape[:2], int), labels, x0, y0, style.palette(), 1)
+        return img, patch_box(labels, x0, y0, width=400, height=300)
+
+    first, box0 = frame(0)
+    tracker = DSSTTracker()
+    tracker.init(first, box0)
+    heights = [tracker.update(frame(t)[0])[0][3] for t in range(1, 30)]
+    assert np.abs(np.log(np.array(heights) / box0[3])).max() < 0.02, np.round(heights, 1)
