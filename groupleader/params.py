@@ -71,7 +71,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
                  "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
                  "ours_max_groups:>=0 ours_recent_boxes:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_final:>=0 ours_swap:>=0")
+                 "ours_front_final:>=0 ours_swap:>=0 ours_reclaim:>=0")
 _ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
                     "lk_levels:>=0 lk_max_corners:>=1 lk_min_points:>=1 lk_fb_error:>=0 lk_scale_range:>0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
@@ -795,6 +795,13 @@ class RoleParams:
     #: ``ours_stitch_gap`` 18-20, next to a cliff at 22, and with the gap at 25 it is worse than
     #: off (same section).
     ours_swap: float = 0.0
+    #: A track id back from a gap (or new) whose box's foot lies within this many heights of
+    #: where a person seen on the frame before should be, while that person's own track id is
+    #: missing or its box lies further than this and twice as far, continues that person: at a
+    #: crossing the tracker gave her id to the other walker's box and her box to an id coming
+    #: back from a gap (ours: TUD-Stadtmitte's trailer and the passer-by 9, benchmarks/README.md
+    #: "Role stability: every frame, one sequence at a time"). 0: off (default; see that section).
+    ours_reclaim: float = 0.0
     #: A pair's frames before both have a velocity are not link evidence (ours: strangers
     #: crossing near each other on a person's first frames were linked; benchmarks/README.md
     #: "Role stability: evidence only once walking directions are known").

@@ -333,3 +333,42 @@ def test_the_leader_whose_box_a_passer_by_took_at_a_crossing_stays_the_leader():
     assert set(on[2][:30]) == {NON_MEMBER} and set(on[2][30:]) == {LEADER}
     off = roles(dataclasses.replace(OURS, ours_swap=0.0))
     assert LEADER not in off[1] + off[2] + off[3]
+
+
+def ids_swapped_at_a_crossing(swap: bool = True):
+    """Walker A (track 1) walks right at 2 px/frame; walker B (track 2) walks left at 2 px/frame,
+    is lost on frames 41-59 (hidden behind A) and found again on frame 60, 40 px (0.2 heights)
+    past A. With ``swap`` the tracker puts track 1 on B's box and brings track 2 back on A's."""
+    frames = []
+    for f in range(1, 101):
+        a, b = (100 + 2 * f, 440.0), (180 + 2 * (60 - f), 440.0)
+        boxes = {1: a} if 41 <= f <= 59 else ({1: b, 2: a} if swap and f >= 60 else {1: a, 2: b})
+        tids = sorted(boxes)
+        xywh = np.array([[x - 35, foot - 200, 70, 200] for x, foot in (boxes[t] for t in tids)])
+        frames.append((f, Detections(xywh, np.ones(len(tids)), np.array(tids), motion=np.full(len(tids), 0.15))))
+    return frames
+
+
+RECLAIM = dataclasses.replace(OURS, ours_reclaim=0.1)  # off by default (benchmarks/README.md)
+
+
+def test_a_walker_whose_id_came_back_on_her_box_at_a_crossing_keeps_her_person():
+    assert OURS.ours_reclaim == 0  # off by default
+    logic = logic_after(ids_swapped_at_a_crossing(), RECLAIM)
+    # Persons 1 and 2 are A and B (order of appearance): track 2 now carries A, track 1 B.
+    assert logic._person_of == {1: 2, 2: 1}
+    assert [int(r[0]) for r in logic.tracks[1].buf] == list(range(1, 101))
+    assert [int(r[0]) for r in logic.tracks[2].buf] == [*range(1, 41), *range(60, 101)]
+    # Off: track 1 carries A's person onto B's box (0.2 heights is no jump).
+    off = logic_after(ids_swapped_at_a_crossing(), OURS)
+    assert off._person_of[1] == 1 and off._person_of[2] == 2
+    assert off.tracks[2].last_seen == 100 and off.tracks[1].last_seen == 100
+
+
+def test_an_id_back_from_a_gap_beside_a_walker_who_kept_hers_takes_nothing():
+    # No swap: track 2 comes back on B's own box, 0.2 heights from A, whose box is where she
+    # should be. Every box stays with its own person.
+    on = logic_after(ids_swapped_at_a_crossing(swap=False), RECLAIM)
+    off = logic_after(ids_swapped_at_a_crossing(swap=False), OURS)
+    assert on._person_of == off._person_of == {1: 1, 2: 2}
+    assert [int(r[0]) for r in on.tracks[2].buf] == [*range(1, 41), *range(60, 101)]

@@ -307,7 +307,14 @@ class OurRoles:
         left: dict[int, int] = {}
         swaps: dict[int, int] = {}  # box index -> the walker it turned out to be (_swap_partner)
         present = frozenset(self._person_of.get(t) for t in tids.tolist()) if self.p.ours_swap > 0 else frozenset()
+        reclaimed = self._reclaims(frame, tids, boxes)
+        for k, pid in reclaimed.items():
+            out[k] = pid
+            taken.add(pid)
         for k, tid in enumerate(tids.tolist()):
+            if k in reclaimed:
+                self._person_of[int(tid)] = int(out[k])
+                continue
             pid = self._person_of.get(tid)
             ev = self.tracks.get(pid) if pid is not None else None
             swap = None
@@ -341,6 +348,48 @@ class OurRoles:
                 out[k] = self._next_person
                 self._next_person += 1
             self._person_of[int(tids[k])] = int(out[k])
+        return out
+
+    def _reclaims(self, frame: int, tids: np.ndarray, boxes: np.ndarray) -> dict[int, int]:
+        """Box index -> person seen on the frame before whom that box continues although its
+        track id carried nobody seen then (``ours_reclaim``): its foot is within
+        ``ours_reclaim`` heights of where she should be, and her own track id's box is missing
+        or further off than that and twice as far. Nearest pairs first, one box per person."""
+        r = self.p.ours_reclaim
+        if r <= 0:
+            return {}
+        own: dict[int, int] = {}  # person -> index of the box her track id carries
+        for k, tid in enumerate(tids.tolist()):
+            pid = self._person_of.get(tid)
+            if pid is not None:
+                own[pid] = k
+        recent = [(pid, ev) for pid, ev in self.tracks.items() if ev.last_seen == frame - 1]
+        pairs = []
+        for k, tid in enumerate(tids.tolist()):
+            mine = self.tracks.get(self._person_of.get(tid, -1))
+            if mine is not None and mine.last_seen >= frame - 1:
+                continue  # its track id carried someone seen on the frame before
+            for pid, ev in recent:
+                gap = self._predicted_gap(ev, boxes[k], frame)
+                if gap > r:
+                    continue
+                j = own.get(pid)
+                theirs = float("inf") if j is None else self._predicted_gap(ev, boxes[j], frame, own=True)
+                if theirs > r and theirs >= 2.0 * gap:
+                    pairs.append((gap, k, pid))
+        out: dict[int, int] = {}
+        for _, k, pid in sorted(pairs):
+            if k not in out and pid not in out.values():
+                out[k] = pid
+        # The two ids were swapped: her own box continues the person the reclaiming id carried
+        # when it fits her (within ``ours_stitch``), before any other stitch can take it.
+        for k, pid in list(out.items()):
+            j = own.get(pid)
+            q = self._person_of.get(int(tids[k]))
+            if j is None or j in out or q is None or q not in self.tracks or q in out.values():
+                continue
+            if self._predicted_gap(self.tracks[q], boxes[j], frame) <= self.p.ours_stitch:
+                out[j] = q
         return out
 
     def _gap(self, a: TrackEvidence, b: TrackEvidence) -> float:
