@@ -372,3 +372,23 @@ def test_an_id_back_from_a_gap_beside_a_walker_who_kept_hers_takes_nothing():
     off = logic_after(ids_swapped_at_a_crossing(swap=False), OURS)
     assert on._person_of == off._person_of == {1: 1, 2: 2}
     assert [int(r[0]) for r in on.tracks[2].buf] == [*range(1, 41), *range(60, 101)]
+
+
+def test_the_box_her_id_slid_onto_goes_back_to_its_walker_not_to_a_nearer_lost_one():
+    # As above, but B sped up while hidden (at 3.5 px/frame: found on frame 60 at x 150, 30 px,
+    # 0.15 heights, from where he was predicted), and C, who walked 30 px ahead of him and was
+    # lost on frame 58, is predicted right on that box. The ids were swapped, so the box whose
+    # id A's returning box took is B's, the person that id carried, not C's.
+    frames = []
+    for f in range(1, 101):
+        a = (100 + 2 * f, 440.0)
+        b = (298 - 2 * f, 440.0) if f <= 40 else (220 - 3.5 * (f - 40), 440.0) if f <= 60 else (150 - 2 * (f - 60), 440.0)
+        boxes = {1: a} if 41 <= f <= 59 else ({1: b, 2: a} if f >= 60 else {1: a, 2: b})
+        if f <= 58:
+            boxes[3] = (270 - 2 * f, 440.0)
+        tids = sorted(boxes)
+        xywh = np.array([[x - 35, foot - 200, 70, 200] for x, foot in (boxes[t] for t in tids)])
+        frames.append((f, Detections(xywh, np.ones(len(tids)), np.array(tids), motion=np.full(len(tids), 0.15))))
+    logic = logic_after(frames, RECLAIM)
+    assert logic._person_of[1] == 2 and logic._person_of[2] == 1
+    assert logic.tracks[3].last_seen == 58
