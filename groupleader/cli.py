@@ -6,7 +6,7 @@ import click
 
 from groupleader import __version__
 from groupleader.cli_vocab import ROLE_LOGICS, Renamed, RoleLogic, VocabCommand
-from groupleader.errors import GroupleaderError
+from groupleader.errors import GroupleaderError, InputError
 
 
 class _Group(click.Group):
@@ -116,6 +116,31 @@ def refuse_existing_run(out) -> None:
         raise InputError(out, f"{held}; pass --overwrite to replace it, or choose another --out")
 
 
+def _run_stamp(out) -> tuple | None:
+    """What identifies the params.json in ``out`` now (a run that fails replaces it)."""
+    try:
+        st = (out / "params.json").stat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def _kept(out, before: tuple | None) -> str | None:
+    """After a failed analyze: where the frames it computed went, when this run wrote them."""
+    import json
+
+    if _run_stamp(out) in (None, before):
+        return None
+    try:
+        meta = json.loads((out / "params.json").read_text())
+    except (OSError, ValueError):
+        return None
+    done = meta.get("frames_processed")
+    if not meta.get("partial") or not isinstance(done, int):
+        return None
+    return f"{done} frame{'' if done == 1 else 's'} kept in {out}, marked partial in its params.json"
+
+
 @cli.command()
 @click.argument("source", type=click.Path(path_type=str))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False),
@@ -169,8 +194,19 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
     if not overwrite:
         refuse_existing_run(out)
     began = time.perf_counter()
-    run_analyze(src, out_dir=out, params=params, render_video=not no_video, progress=not quiet,
-                mcap_out=Path(mcap_out) if mcap_out else None)
+    before = _run_stamp(out)
+    try:
+        run_analyze(src, out_dir=out, params=params, render_video=not no_video, progress=not quiet,
+                    mcap_out=Path(mcap_out) if mcap_out else None)
+    except KeyboardInterrupt:
+        kept = _kept(out, before)
+        click.echo(f"interrupted: {kept or 'nothing was written'}", err=True)
+        click.get_current_context().exit(130)
+    except GroupleaderError as exc:
+        kept = _kept(out, before)
+        if kept and not isinstance(exc, InputError):
+            exc.args = (f"{str(exc).replace('; the frames before it are kept', '')} ({kept})",)
+        raise
     seconds = time.perf_counter() - began
     import json
 

@@ -21,8 +21,9 @@ from groupleader.errors import InputError
 #: Hex digits of the parameter hash shown in folder names and tables (32 bits: a clash between
 #: two parameter sets a researcher compares is about 1 in 4 billion).
 HASH_DIGITS = 8
-#: Tables whose content hash params.json records (the CSVs evaluate reads or joins).
-HASHED_TABLES = ("detections.csv", "motion.csv", "leader.csv", "frames.csv")
+#: Tables whose content hash params.json records (the CSVs evaluate reads or joins; groups.csv is
+#: what ``evaluate --groups`` scores). Runs written before a table was added simply lack its hash.
+HASHED_TABLES = ("detections.csv", "motion.csv", "leader.csv", "frames.csv", "groups.csv")
 
 
 def canonical_json(value: Any) -> str:

@@ -233,6 +233,14 @@ def _open_folder(path: Path, *, start: int, end: int | None, fps: float | None) 
                 if fps_source == "seqinfo.ini":
                     inner.fps_source = fps_source
                 return inner
+        # A folder holding one recording (a log and its README, say) is a common thing to pass:
+        # name the file rather than guess, since a second one may be added later.
+        recordings = sorted(p.name for p in path.iterdir()
+                            if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES | {".mcap"})
+        if recordings:
+            shown = ", ".join(recordings[:3]) + (f" and {len(recordings) - 3} more" if len(recordings) > 3 else "")
+            raise InputError(path, f"folder holds no images but holds {shown}; pass the file itself "
+                                   f"(groupleader analyze {path / recordings[0]})")
         raise InputError(path, "folder holds no images (.jpg, .png, ...) and no seqinfo.ini")
     images, notes = frame_images(path)
     return Source(path, "images", folder_fps or DEFAULT_FPS, len(images), start, end, images=images,

@@ -269,10 +269,11 @@ def read_mot(path: str | Path, roles: str | Path | RoleTable | None = None) -> G
         found = find_roles(path)
         if found is None:
             raise InputError(path, "MOT ground truth needs a roles file (id,role[,first_frame,last_frame]): "
-                             "pass --roles FILE or put roles.csv beside gt.txt")
+                             "pass --roles-file FILE or put roles.csv beside gt.txt")
         roles = found
     table = roles if isinstance(roles, RoleTable) else read_roles(roles)
     labelled: set[int] = set()
+    seen: set[int] = set()
     rows = []
     uncovered: dict[int, int] = {}
     for line, fields in csv_rows(path):
@@ -283,6 +284,7 @@ def read_mot(path: str | Path, roles: str | Path | RoleTable | None = None) -> G
         x, y, w, h = (parse_number(fields[i], path, line, c) for i, c in zip(range(2, 6), "xywh"))
         _check_box(path, line, frame, w, h)
         labelled.add(frame)
+        seen.add(pid)
         if len(fields) > 6 and fields[6] and parse_number(fields[6], path, line, "conf") == 0:
             continue  # MOT16 "ignore" mark
         role = table.lookup(pid, frame)
@@ -295,7 +297,17 @@ def read_mot(path: str | Path, roles: str | Path | RoleTable | None = None) -> G
         first_line = min(uncovered.values())
         raise InputError(path, f"ids {ids} have no role in {table.path} on some frames (add rows, or a default "
                          f"row '*,non-member')", line=first_line)
-    return _build(path, "mot", labelled, rows)
+    # A roles file of another sequence can still cover every id (a '*' row); its leader then names
+    # an id the ground truth never has, and no leader is scored. Other absent ids are not a sign:
+    # ground truth cut to fewer frames loses the people who come later.
+    leaders = {pid for pid, spans in table.ranges.items() if any(role == LEADER for *_, role, _ in spans)}
+    absent = sorted(leaders - seen)
+    warnings = []
+    if absent:
+        warnings.append(f"{table.path}: leader id{'s' if len(absent) > 1 else ''} {', '.join(map(str, absent))} "
+                        f"never appear{'' if len(absent) > 1 else 's'} in {path}, so no labelled leader comes "
+                        "from it (the roles file of another sequence?)")
+    return _build(path, "mot", labelled, rows, warnings)
 
 
 # --- CVAT for video 1.1 -------------------------------------------------------------------

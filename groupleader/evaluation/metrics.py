@@ -62,6 +62,23 @@ class VideoEvaluation:
         return accuracy(self.counts)
 
 
+#: Share of labelled people no box matched above which evaluate warns: on the four labelled real
+#: sequences the detector misses at most 58 % (recall 0.42, README "What to expect"), while ground
+#: truth of another video, frame size or numbering leaves nearly everyone unmatched.
+MOSTLY_MISSED = 0.8
+
+
+def _mostly_missed(detection: dict, gt_path: Path, iou: float) -> str | None:
+    """A warning when nearly every labelled person matched no box, though the run has boxes."""
+    total, missed = detection["gt_boxes"], detection["missed"]
+    boxes = detection["matched"] + detection["false_positives"]
+    if total < 10 or boxes == 0 or missed <= MOSTLY_MISSED * total:
+        return None
+    return (f"{gt_path}: {missed} of {total} labelled people ({100 * missed / total:.0f} %) matched no box at "
+            f"IoU {iou:g}, so Accuracy (%) speaks for few of them; if these labels are of another video, "
+            "frame size or frame numbering, the scores mean nothing")
+
+
 def _spacing(frames: np.ndarray) -> int:
     return int(np.median(np.diff(frames))) if len(frames) > 1 else 1
 
@@ -96,6 +113,8 @@ def evaluate(pred: Predictions, gt: GroundTruth, *, params: EvalParams = EvalPar
         "leader_found_share": len(found) / len(leader_frames) if len(leader_frames) else float("nan"),
     }
     warnings = list(gt.warnings)
+    if (note := _mostly_missed(detection, gt.path, params.iou_threshold)) is not None:
+        warnings.append(note)
     mot: dict[float, dict[str, float]] = {}
     if gt.has_ids or len(gt) == 0:
         pred_ids = _unique_track_ids(pred.track_ids)
@@ -122,23 +141,33 @@ def evaluate(pred: Predictions, gt: GroundTruth, *, params: EvalParams = EvalPar
     )
 
 
-def _check_frames_in_run(gt: GroundTruth, meta: dict, run_dir: Path) -> None:
+def _check_frames_in_run(gt: GroundTruth, meta: dict, run_dir: Path,
+                         allow_partial: bool = False) -> tuple[GroundTruth, str | None]:
     """Labelled frames the run never analysed would all count as missed people: refuse them.
 
     A run covers ``source.start`` .. ``start + frames_processed - 1`` (params.json); ground truth
-    past the end of the video, or outside ``--start/--end``, is an input error, not a score.
+    past the end of the video, or outside ``--start/--end``, is an input error, not a score. A
+    partial run scored with ``allow_partial`` stopped early, so the labelled frames after it are
+    left out (returned with a warning saying so) rather than making --allow-partial useless there.
     """
     done = meta.get("frames_processed")
     if not isinstance(done, int) or isinstance(done, bool) or not len(gt.frames):
-        return
+        return gt, None
     start = int((meta.get("source") or {}).get("start") or 1)
     last = start + done - 1
+    after = gt.frames[gt.frames > last]
+    stopped = meta.get("partial") is True or meta.get("error") is not None
+    if allow_partial and stopped and len(after) and not (gt.frames < start).any() and done > 0:
+        warning = (f"{run_dir}: the run is partial and ends at frame {last}; labelled frames "
+                   f"{int(after.min())}..{int(after.max())} ({len(after)} of {len(gt.frames)}) are not scored")
+        return gt.on_frames(gt.frames[gt.frames <= last]), warning
     outside = gt.frames[(gt.frames < start) | (gt.frames > last)]
     if len(outside):
         partial = " (the run is partial)" if meta.get("partial") else ""
         raise InputError(gt.path, f"labels frames {int(outside.min())}..{int(outside.max())} outside the run's "
                                   f"frames {start}..{last} in {run_dir}{partial}; cut the ground truth or "
                                   f"analyse those frames")
+    return gt, None
 
 
 def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = EvalParams(), name: str | None = None,
@@ -160,8 +189,9 @@ def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = E
     meta = raw or {}
     if isinstance(meta.get("total_frames"), int) and not isinstance(meta["total_frames"], bool):
         total_frames = meta["total_frames"]
-    _check_frames_in_run(gt, meta, run_dir)
+    gt, cut = _check_frames_in_run(gt, meta, run_dir, allow_partial=allow_partial)
     ev = evaluate(read_detections(run_dir), gt, params=params, name=name or run_dir.name,
                   leader_track=read_leader(run_dir), total_frames=total_frames)
     warnings = ev.warnings + ((f"{run_dir}: scored unchecked: {provenance.problem}",) if provenance.problem else ())
+    warnings += (cut,) if cut else ()
     return dataclasses.replace(ev, provenance=provenance, warnings=warnings)

@@ -1,0 +1,145 @@
+"""What a new user meets in the first hour: a folder that holds one recording, a run cut short by
+a bad image or Ctrl-C (where its frames went), ground truth that cannot be this video's, a
+roles file of another sequence, scoring a partial run, and groups.csv under the table hashes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from clitools import invoke, one_line
+from groupleader.errors import InputError
+from groupleader.evaluation.gt import read_ground_truth
+from groupleader.evaluation.metrics import evaluate_run
+from groupleader.outputs import seal_run
+from groupleader.params import AnalyzeParams, EvalParams, to_dict
+from groupleader.provenance import check_run
+
+GT = "frame,id,x,y,w,h,role\n" + "".join(
+    f"{f},{i},{100 * i},10,50,100,{'leader' if i == 1 else 'member'}\n" for f in range(1, 7) for i in (1, 2))
+
+
+def _run(path: Path, rows: str, **meta) -> Path:
+    path.mkdir(parents=True, exist_ok=True)
+    (path / "detections.csv").write_text("frame,track_id,x,y,w,h,score,role,tag\n" + rows)
+    seal_run(path, {"source": {"start": 1}, "params": to_dict(AnalyzeParams()), **meta})
+    return path
+
+
+def _images(folder: Path, n: int, bad: int | None = None) -> Path:
+    folder.mkdir()
+    for k in range(1, n + 1):
+        img = np.full((120, 160, 3), 40, np.uint8)
+        img[20:60, 3 * k:3 * k + 15] = 220
+        cv2.imwrite(str(folder / f"{k:04d}.png"), img)
+    if bad is not None:
+        data = bytearray((folder / f"{bad:04d}.png").read_bytes())
+        data[60:] = b"\0" * (len(data) - 60)  # header kept, pixel data gone
+        (folder / f"{bad:04d}.png").write_bytes(bytes(data))
+    return folder
+
+
+def test_a_folder_holding_one_log_names_the_file_to_pass(tmp_path):
+    (tmp_path / "README.txt").write_text("a robot log")
+    (tmp_path / "run1.mcap").write_bytes(b"\x89MCAP0\r\n")
+    result, lines = invoke("analyze", tmp_path, "-q")
+    one_line(result, lines, 2, str(tmp_path), "holds run1.mcap", "pass the file itself",
+             str(tmp_path / "run1.mcap"))
+
+
+def test_an_image_that_does_not_decode_says_where_the_frames_before_it_went(tmp_path):
+    folder = _images(tmp_path / "img", 6, bad=4)
+    out = tmp_path / "run"
+    result, lines = invoke("analyze", folder, "--out", out, "-q", "--no-video")
+    one_line(result, lines, 1, "0004.png: image does not decode", f"3 frames kept in {out}", "marked partial")
+    meta = json.loads((out / "params.json").read_text())
+    assert meta["partial"] is True and meta["frames_processed"] == 3
+
+
+def test_ctrl_c_says_how_many_frames_were_kept_and_where(tmp_path, monkeypatch):
+    import groupleader.sources as sources
+
+    folder = _images(tmp_path / "img", 6)
+    real = sources._read_image
+
+    def interrupted(file):
+        if file.name == "0005.png":
+            raise KeyboardInterrupt
+        return real(file)
+
+    monkeypatch.setattr(sources, "_read_image", interrupted)
+    out = tmp_path / "run"
+    result, lines = invoke("analyze", folder, "--out", out, "-q", "--no-video")
+    one_line(result, lines, 130, "interrupted", f"4 frames kept in {out}", "marked partial")
+    # the same command again is refused (a run is there) until --overwrite, which replaces it whole
+    monkeypatch.setattr(sources, "_read_image", real)
+    result, lines = invoke("analyze", folder, "--out", out, "-q", "--no-video")
+    one_line(result, lines, 2, str(out), "holds a run", "--overwrite")
+    result, _ = invoke("analyze", folder, "--out", out, "-q", "--no-video", "--overwrite")
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "params.json").read_text())["frames_processed"] == 6
+
+
+def test_mot_ground_truth_without_roles_names_the_current_option(tmp_path):
+    (tmp_path / "gt.txt").write_text("1,1,10,10,50,100,1\n")
+    run = _run(tmp_path / "r", "1,1,10,10,50,100,1,leader,\n", frames_processed=1)
+    result, lines = invoke("evaluate", run, "--gt", tmp_path / "gt.txt")
+    one_line(result, lines, 2, "pass --roles-file FILE")
+
+
+def test_a_roles_file_whose_leader_the_ground_truth_never_has_is_warned(tmp_path):
+    (tmp_path / "gt.txt").write_text("1,1,10,10,50,100,1\n1,2,80,10,50,100,1\n")
+    (tmp_path / "other.csv").write_text("id,role\n*,member\n7,leader\n")
+    gt = read_ground_truth(tmp_path / "gt.txt", roles=tmp_path / "other.csv")
+    assert gt.warnings == (f"{tmp_path / 'other.csv'}: leader id 7 never appears in {tmp_path / 'gt.txt'}, so no "
+                           "labelled leader comes from it (the roles file of another sequence?)",)
+    # ground truth cut to fewer frames loses later people, which is no sign of another sequence
+    (tmp_path / "mine.csv").write_text("id,role\n1,leader\n2,member\n3,member\n")
+    assert read_ground_truth(tmp_path / "gt.txt", roles=tmp_path / "mine.csv").warnings == ()
+
+
+def test_ground_truth_that_matches_almost_nobody_is_warned(tmp_path):
+    (tmp_path / "gt.csv").write_text(GT)
+    gt = read_ground_truth(tmp_path / "gt.csv")
+    # the same people at 0.6x the size, as a resized copy of the video would give: IoU 0.36
+    rows = "".join(f"{f},{i},{60 * i},6,30,60,1,{'leader' if i == 1 else 'member'},\n"
+                   for f in range(1, 7) for i in (1, 2))
+    ev = evaluate_run(_run(tmp_path / "small", rows, frames_processed=6), gt)
+    assert any("12 of 12 labelled people (100 %) matched no box at IoU 0.5" in w for w in ev.warnings)
+    same = "".join(f"{f},{i},{100 * i},10,50,100,1,member,\n" for f in range(1, 7) for i in (1, 2))
+    ev = evaluate_run(_run(tmp_path / "same", same, frames_processed=6), gt)
+    assert not any("matched no box" in w for w in ev.warnings)
+    assert ev.counts["detection_boxes"] == 12
+
+
+def test_allow_partial_scores_the_frames_a_partial_run_reached(tmp_path):
+    (tmp_path / "gt.csv").write_text(GT)
+    gt = read_ground_truth(tmp_path / "gt.csv")
+    rows = "".join(f"{f},{i},{100 * i},10,50,100,1,{'leader' if i == 1 else 'member'},\n"
+                   for f in range(1, 4) for i in (1, 2))
+    run = _run(tmp_path / "r", rows, frames_processed=3, partial=True, error="x.png: image does not decode")
+    with pytest.raises(InputError, match="partial run"):
+        evaluate_run(run, gt)
+    ev = evaluate_run(run, gt, params=EvalParams(), allow_partial=True)
+    assert ev.sample_frames == 3 and ev.counts["detection_boxes"] == 6 and ev.accuracy == 100.0
+    assert any("ends at frame 3; labelled frames 4..6 (3 of 6) are not scored" in w for w in ev.warnings)
+    # a finished run that misses labelled frames is still refused: those labels are of something else
+    done = _run(tmp_path / "done", rows, frames_processed=3)
+    with pytest.raises(InputError, match=r"labels frames 4\.\.6 outside the run's frames 1\.\.3"):
+        evaluate_run(done, gt, allow_partial=True)
+
+
+def test_an_edited_groups_csv_fails_the_run_check(tmp_path):
+    run = tmp_path / "r"
+    run.mkdir()
+    (run / "groups.csv").write_text("frame,group_id,track_id,role\n1,0,1,leader\n1,0,2,member\n")
+    _run(run, "1,1,10,10,50,100,1,leader,\n", frames_processed=1)
+    meta = json.loads((run / "params.json").read_text())
+    assert "groups.csv" in meta["tables"] and check_run(run, meta).checked
+    (run / "groups.csv").write_text("frame,group_id,track_id,role\n1,0,1,leader\n1,0,2,member\n1,0,3,member\n")
+    with pytest.raises(InputError, match="groups.csv does not match the hash"):
+        check_run(run, meta)
