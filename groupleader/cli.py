@@ -592,10 +592,13 @@ def render(run_dir, frames, out, source):
     import cv2
 
     from groupleader.errors import InputError
-    from groupleader.render import draw
-    from groupleader.replay import frame_results, strip
+    from groupleader.render import draw, run_caption
+    from groupleader.replay import frame_results, run_meta, strip
 
-    images = [draw(result) for result in frame_results(run_dir, list(frames), source=source)]
+    meta = run_meta(run_dir)
+    mode = (meta.get("params") or {}).get("roles", {}).get("mode") if isinstance(meta.get("params"), dict) else None
+    caption = run_caption(mode, meta.get("params_hash"))
+    images = [draw(result, caption=caption) for result in frame_results(run_dir, list(frames), source=source)]
     image = images[0] if len(images) == 1 else strip(images)
     out.parent.mkdir(parents=True, exist_ok=True)
     try:

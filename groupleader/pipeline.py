@@ -326,7 +326,10 @@ def _analyze_locked(src: Source, out_dir: Path, *, params: AnalyzeParams, render
     if render_video:
         from groupleader.render import VideoRenderer
 
-        renderer = VideoRenderer(writer.work_dir / "annotated.mp4", src.fps)
+        from groupleader.render import run_caption
+
+        renderer = VideoRenderer(writer.work_dir / "annotated.mp4", src.fps,
+                                 caption=run_caption(params.roles.mode, writer.meta.get("params_hash")))
     mcap_writer = None
     if mcap_out is not None:
         from groupleader.mcap_write import McapResultWriter

@@ -300,7 +300,8 @@ def _legend_layout(canvas: Canvas, title: str) -> tuple[int, int, int, int, int]
     columns = 2 if w >= h and len(canvas.legend) > 5 else 1
     rows = -(-len(canvas.legend) // columns)
     title_h = row if title else 0
-    return columns * col_w + 8, rows * row + title_h + 8, columns, row, col_w
+    title_w = _text_size(title, scale)[0] + 12 if title else 0
+    return max(columns * col_w + 8, title_w), rows * row + title_h + 8, columns, row, col_w
 
 
 def legend_rect(canvas: Canvas, title: str = "") -> Rect:
@@ -348,14 +349,23 @@ def draw_legend(canvas: Canvas, rect: Rect, title: str = "") -> None:
                     cv2.LINE_AA)
 
 
-def draw(result: FrameResult, *, layers: list[Layer] | None = None, legend: bool = True) -> np.ndarray:
+def run_caption(mode: str | None, params_hash: str | None) -> str | None:
+    """What produced a drawing, as the tables' provenance line says it (role logic, parameter
+    hash): a frame shown apart from its run folder still names the settings behind its roles."""
+    parts = ([f"role logic {mode}"] if mode else []) + ([f"parameters {params_hash}"] if params_hash else [])
+    return " | ".join(parts) or None
+
+
+def draw(result: FrameResult, *, layers: list[Layer] | None = None, legend: bool = True,
+         caption: str | None = None) -> np.ndarray:
     """The annotated (H, W, 3) BGR image of one frame result: the layers, the labels, then the
-    legend (titled with the frame number) in the corner that hides the fewest boxes."""
+    legend (titled with the frame number and ``caption``, :func:`run_caption`) in the corner that
+    hides the fewest boxes."""
     canvas = Canvas(input_image(result.frame).copy())  # results are in input pixels
     for layer in LAYERS if layers is None else layers:
         layer(canvas, result)
     canvas.legend.sort(key=lambda e: e.rank)
-    title = f"frame {result.frame.index}"
+    title = f"frame {result.frame.index}" + (f" | {caption}" if caption else "")
     avoid: list[Rect] = []
     rect = None
     if legend and canvas.legend:
@@ -393,12 +403,13 @@ class VideoRenderer:
     and no ``annotated.mp4`` is left (an older one would belong to another run).
     """
 
-    def __init__(self, path: Path, fps: float):
+    def __init__(self, path: Path, fps: float, caption: str | None = None):
         # A failing write (a full disk) makes OpenCV warn once per frame on stderr; the failure is
         # reported as one line of ours instead (as sources.py does for FFmpeg's decode messages).
         if cv2.utils.logging.getLogLevel() > cv2.utils.logging.LOG_LEVEL_ERROR:
             cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
         self.path = Path(path)
+        self.caption = caption
         self.tmp = self.path.with_name(self.path.stem + ".partial" + self.path.suffix)
         self.source_fps = fps
         self.fps, self.note = playback_rate(fps)
@@ -411,7 +422,7 @@ class VideoRenderer:
     def write(self, result: FrameResult) -> None:
         if self.error is not None:
             return
-        image = draw(result)
+        image = draw(result, caption=self.caption)
         if self._writer is None:
             self._size = (image.shape[1], image.shape[0])
             self._writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, self._size)

@@ -143,3 +143,24 @@ def test_an_edited_groups_csv_fails_the_run_check(tmp_path):
     (run / "groups.csv").write_text("frame,group_id,track_id,role\n1,0,1,leader\n1,0,2,member\n1,0,3,member\n")
     with pytest.raises(InputError, match="groups.csv does not match the hash"):
         check_run(run, meta)
+
+
+def test_drawn_frames_name_the_role_logic_and_parameters_behind_them():
+    from groupleader.render import Canvas, LAYERS, draw, legend_rect, run_caption
+    from groupleader.types import Detections, Frame, FrameResult
+
+    assert run_caption("ours", "d0c08f3f") == "role logic ours | parameters d0c08f3f"
+    assert run_caption(None, "d0c08f3f") == "parameters d0c08f3f" and run_caption(None, None) is None
+    dets = Detections(np.array([[200.0, 120, 40, 100]]), scores=np.ones(1), track_ids=np.array([1]),
+                      roles=np.array(["leader"], dtype=object))
+    res = FrameResult(Frame(3, 0, np.full((240, 320, 3), 90, np.uint8)), None, dets, [], None)
+    plain, captioned = draw(res), draw(res, caption=run_caption("ours", "d0c08f3f"))
+    changed = np.argwhere((plain != captioned).any(axis=2))
+    canvas = Canvas(res.frame.image.copy())
+    for layer in LAYERS:
+        layer(canvas, res)
+    title = "frame 3 | role logic ours | parameters d0c08f3f"
+    x, y, w, h = legend_rect(canvas, title)
+    # only the legend differs; a title longer than its entries widens it
+    assert len(changed) and changed[:, 1].max() < x + w and changed[:, 0].max() < y + h
+    assert legend_rect(canvas, title + " | " + "x" * 40)[2] > w
