@@ -67,6 +67,10 @@ def frame_results(run_dir: str | Path, frames: list[int], *, source: str | Path 
     run_dir = Path(run_dir)
     meta = run_meta(run_dir)
     done = int(meta.get("frames_processed") or 0)
+    kind = (meta.get("source") or {}).get("kind") if isinstance(meta.get("source"), dict) else None
+    if source is None and isinstance(kind, str) and kind.startswith("tracks"):
+        raise InputError(run_dir, "a run of analyze-tracks (trajectories, no images); give --source with the "
+                                  "video or image folder the trajectories were taken from")
     path, topic = source_of(run_dir, meta, source)
     wanted = sorted(set(frames))
     if not (run_dir / "detections.csv").is_file():
@@ -75,7 +79,8 @@ def frame_results(run_dir: str | Path, frames: list[int], *, source: str | Path 
     seen = {int(r["frame"]) for r in _rows(run_dir / "frames.csv")} or {int(r["frame"]) for r in dets}
     missing = [n for n in wanted if n not in seen and not (done and 1 <= n <= done)]
     if missing:
-        raise InputError(run_dir, f"frame {missing[0]} is not in this run")
+        span = f"frames {min(seen)}..{max(seen)}" if seen else f"frames 1..{done}"
+        raise InputError(run_dir, f"frame {missing[0]} is not in this run ({span})")
     motion = {int(r["frame"]): r for r in _rows(run_dir / "motion.csv")}
     leader = {int(r["frame"]): r for r in _rows(run_dir / "leader.csv")}
     groups: dict[tuple[int, int], dict] = {}  # (frame, track_id) -> groups.csv row

@@ -49,36 +49,43 @@ class Trajectories:
         return len(self.frame)
 
 
-def _load_table(path: Path) -> tuple[np.ndarray, str]:
-    """(rows, cols) float table and its kind, from the separator and the column count."""
+def _load_table(path: Path) -> tuple[np.ndarray, str, np.ndarray]:
+    """(rows, cols) float table, its kind (from the separator and the column count) and each
+    row's line number in the file (for one-line errors)."""
     try:
         text = path.read_text()
     except UnicodeDecodeError:
         raise InputError(path, "not a text trajectory file") from None
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [(n, ln) for n, ln in enumerate(text.splitlines(), 1) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(path, "no trajectory rows")
-    comma = "," in lines[0]
-    rows = []
-    for k, line in enumerate(lines, 1):
+    comma = "," in lines[0][1]
+    rows, numbers = [], []
+    for k, (n, line) in enumerate(lines, 1):
         parts = line.split(",") if comma else line.split()
         try:
             rows.append([float(v) for v in parts[:8]])
+            numbers.append(n)
         except ValueError:
             if k == 1 and comma:  # a header row
                 continue
-            raise InputError(path, f"row {k}: not numbers: {line.strip()[:60]!r}") from None
+            raise InputError(path, f"not numbers: {line.strip()[:60]!r}", line=n) from None
+    if not rows:
+        raise InputError(path, "no trajectory rows (only a header)")
     widths = {len(r) for r in rows}
     if len(widths) != 1:
-        raise InputError(path, f"rows have {sorted(widths)} columns; expected one count")
+        first = len(rows[0])
+        n = next(m for r, m in zip(rows, numbers) if len(r) != first)
+        raise InputError(path, f"rows have {sorted(widths)} columns; expected one count (line {numbers[0]} has "
+                               f"{first})", line=n)
     width = widths.pop()
     if comma:
         if width < 6:
             raise InputError(path, f"MOTChallenge rows need frame,id,x,y,w,h; got {width} columns")
-        return np.array(rows), "mot"
+        return np.array(rows), "mot", np.array(numbers)
     if width != 8:
         raise InputError(path, f"obsmat rows need 8 columns (frame id x z y vx vz vy); got {width}")
-    return np.array(rows), "obsmat"
+    return np.array(rows), "obsmat", np.array(numbers)
 
 
 def read_homography(path: str | Path) -> np.ndarray:
@@ -120,18 +127,26 @@ def read_trajectories(path: str | Path, *, homography: str | Path | np.ndarray |
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "no such trajectory file")
-    table, kind = _load_table(path)
+    table, kind, lines = _load_table(path)
     frame = table[:, 0]
-    if not np.all(frame == np.round(frame)) or frame.min() < 0:
-        raise InputError(path, "frame numbers must be whole and >= 0")
+    bad = ~((frame == np.round(frame)) & (frame >= 0))
+    if bad.any():
+        raise InputError(path, f"frame numbers must be whole and >= 0, got {frame[bad][0]:g}",
+                         line=int(lines[bad][0]))
     frame = frame.astype(int)
     ids = table[:, 1].astype(int)
     if kind == "mot":
         if homography is not None:
             raise InputError(path, "a homography applies to obsmat ground-plane input, not to pixel boxes")
+        if (ids < 0).all():
+            raise InputError(path, "every id is negative: detections without identities (a MOTChallenge det.txt), "
+                                   "not tracks; analyze-tracks needs tracker output (run groupleader analyze on the video instead)")
         xywh = table[:, 2:6].copy()
-        if (xywh[:, 2:] <= 0).any():
-            raise InputError(path, "box widths and heights must be > 0")
+        small = (xywh[:, 2:] <= 0).any(axis=1)
+        if small.any():
+            k = int(np.flatnonzero(small)[0])
+            raise InputError(path, f"box widths and heights must be > 0, got {xywh[k, 2]:g}x{xywh[k, 3]:g}",
+                             line=int(lines[k]))
         unit = "px"
     else:
         world = table[:, [2, 4]]
@@ -149,11 +164,12 @@ def read_trajectories(path: str | Path, *, homography: str | Path | np.ndarray |
     if frame.min() == 0:  # frames are 1-based in every table here
         frame = frame + 1
     order = np.lexsort((ids, frame))
-    frame, ids, xywh = frame[order], ids[order], xywh[order]
+    frame, ids, xywh, lines = frame[order], ids[order], xywh[order], lines[order]
     dup = (np.diff(frame) == 0) & (np.diff(ids) == 0)
     if dup.any():
         k = int(np.flatnonzero(dup)[0])
-        raise InputError(path, f"person {ids[k]} appears twice on frame {frame[k]}")
+        raise InputError(path, f"person {ids[k]} appears twice on frame {frame[k]} (first on line {lines[k]})",
+                         line=int(lines[k + 1]))
     return Trajectories(frame, ids, xywh, kind, unit)
 
 

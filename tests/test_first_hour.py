@@ -164,3 +164,31 @@ def test_drawn_frames_name_the_role_logic_and_parameters_behind_them():
     # only the legend differs; a title longer than its entries widens it
     assert len(changed) and changed[:, 1].max() < x + w and changed[:, 0].max() < y + h
     assert legend_rect(canvas, title + " | " + "x" * 40)[2] > w
+
+
+@pytest.mark.parametrize("text, needles", [
+    ("1,1,10,10,50,100\n\n# a comment\n2,1,abc,10,50,100\n", [":4: not numbers: '2,1,abc,10,50,100'"]),
+    ("1,1,10,10,50,100\n2,1,10,10,-5,100\n", [":2: box widths and heights must be > 0, got -5x100"]),
+    ("1,1,10,10,50,100\n1,2,80,10,50,100\n1,1,12,10,50,100\n", [":3: person 1 appears twice on frame 1 (first on line 1)"]),
+    ("1,-1,10,10,50,100,0.9\n1,-1,80,10,50,100,0.8\n", ["every id is negative", "det.txt", "groupleader analyze"]),
+    ("1,1,10,10,50,100\n2,1,10,10,50\n", [":2: rows have [5, 6] columns"]),
+    ("frame,id,x,y,w,h\n", ["no trajectory rows (only a header)"]),
+])
+def test_bad_trajectory_files_name_their_line(tmp_path, text, needles):
+    (tmp_path / "t.txt").write_text(text)
+    result, lines = invoke("analyze-tracks", tmp_path / "t.txt", "--out", tmp_path / "run")
+    one_line(result, lines, 2, str(tmp_path / "t.txt"), *needles)
+    assert not (tmp_path / "run" / "detections.csv").exists()
+
+
+def test_render_of_a_trajectory_run_asks_for_the_images_and_names_the_frames_it_has(tmp_path):
+    (tmp_path / "t.txt").write_text("".join(f"{f},1,{10 + 2 * f},10,20,40\n" for f in range(1, 6)))
+    result, _ = invoke("analyze-tracks", tmp_path / "t.txt", "--out", tmp_path / "run")
+    assert result.exit_code == 0, result.output
+    result, lines = invoke("render", tmp_path / "run", "--frame", 2, "--out", tmp_path / "f.png")
+    one_line(result, lines, 2, "a run of analyze-tracks", "give --source")
+    folder = _images(tmp_path / "img", 5)
+    result, lines = invoke("render", tmp_path / "run", "--frame", 9, "--source", folder, "--out", tmp_path / "f.png")
+    one_line(result, lines, 2, "frame 9 is not in this run (frames 1..5)")
+    result, _ = invoke("render", tmp_path / "run", "--frame", 2, "--source", folder, "--out", tmp_path / "f.png")
+    assert result.exit_code == 0 and cv2.imread(str(tmp_path / "f.png")).shape == (120, 160, 3)
