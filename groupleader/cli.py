@@ -113,6 +113,13 @@ def refuse_existing_run(out) -> None:
         except InputError:
             meta = None
         held = f"holds a run ({describe_run(meta)})" if meta else "is not empty"
+        if meta and meta.get("partial"):
+            # after Ctrl-C or a failure the user's next step is this same command: say what stopped
+            done, total = meta.get("frames_processed"), meta.get("total_frames")
+            of = f" of {total}" if isinstance(total, int) and total else ""
+            why = meta.get("error") or "stopped early"
+            held = (f"holds a partial run ({describe_run(meta)}; {done}{of} frames, stopped: "
+                    f"{'interrupted' if why == 'KeyboardInterrupt' else why})")
         raise InputError(out, f"{held}; pass --overwrite to replace it, or choose another --out")
 
 

@@ -78,7 +78,7 @@ def test_ctrl_c_says_how_many_frames_were_kept_and_where(tmp_path, monkeypatch):
     # the same command again is refused (a run is there) until --overwrite, which replaces it whole
     monkeypatch.setattr(sources, "_read_image", real)
     result, lines = invoke("analyze", folder, "--out", out, "-q", "--no-video")
-    one_line(result, lines, 2, str(out), "holds a run", "--overwrite")
+    one_line(result, lines, 2, str(out), "holds a partial run", "4 of 6 frames, stopped: interrupted", "--overwrite")
     result, _ = invoke("analyze", folder, "--out", out, "-q", "--no-video", "--overwrite")
     assert result.exit_code == 0, result.output
     assert json.loads((out / "params.json").read_text())["frames_processed"] == 6
