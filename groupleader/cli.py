@@ -219,6 +219,11 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
 
     frames = json.loads((out / "params.json").read_text())["frames_processed"]
     click.echo(f"{frames} frames in {seconds:.1f} s ({frames / max(seconds, 1e-9):.1f} frames/s) -> {out}")
+    with open(out / "detections.csv") as fh:
+        people = sum(1 for _ in fh) - 1
+    if people == 0:  # empty tables look like a failure unless said
+        click.echo(f"note: no person was detected on any of the {frames} frames, so the run holds no roles, "
+                   "groups or leader", err=True)
 
 
 @cli.command("analyze-tracks")

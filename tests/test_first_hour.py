@@ -192,3 +192,19 @@ def test_render_of_a_trajectory_run_asks_for_the_images_and_names_the_frames_it_
     one_line(result, lines, 2, "frame 9 is not in this run (frames 1..5)")
     result, _ = invoke("render", tmp_path / "run", "--frame", 2, "--source", folder, "--out", tmp_path / "f.png")
     assert result.exit_code == 0 and cv2.imread(str(tmp_path / "f.png")).shape == (120, 160, 3)
+
+
+def test_a_run_with_nobody_in_it_says_so(tmp_path):
+    folder = tmp_path / "img"
+    folder.mkdir()
+    for k in range(1, 5):
+        cv2.imwrite(str(folder / f"{k:04d}.png"), np.full((120, 160, 3), 60 + k, np.uint8))
+    result, lines = invoke("analyze", folder, "--out", tmp_path / "run", "-q", "--no-video")
+    assert result.exit_code == 0, result.output
+    assert lines[-1] == "note: no person was detected on any of the 4 frames, so the run holds no roles, groups or leader"
+
+
+def test_evaluate_groups_of_a_missing_folder_says_it_is_missing(tmp_path):
+    (tmp_path / "groups.txt").write_text("1 2\n")
+    result, lines = invoke("evaluate", tmp_path / "nope", "--groups", tmp_path / "groups.txt")
+    one_line(result, lines, 2, str(tmp_path / "nope"), "no such run folder")

@@ -104,6 +104,9 @@ def evaluate_command(*, run_dir: Path | None, gt: Path | None, roles: Path | Non
             from groupleader.evaluation.run import read_params
             from groupleader.provenance import check_requested, check_run
 
+            if not Path(run_dir).is_dir():
+                raise InputError(run_dir, "no such run folder (expected the folder 'groupleader analyze' or "
+                                          "'analyze-tracks' wrote)")
             meta = read_params(run_dir)
             check_run(run_dir, meta, allow_partial=allow_partial)
             check_requested(run_dir, meta, mode=roles_mode, params=None)
