@@ -208,3 +208,25 @@ def test_evaluate_groups_of_a_missing_folder_says_it_is_missing(tmp_path):
     (tmp_path / "groups.txt").write_text("1 2\n")
     result, lines = invoke("evaluate", tmp_path / "nope", "--groups", tmp_path / "groups.txt")
     one_line(result, lines, 2, str(tmp_path / "nope"), "no such run folder")
+
+
+def test_csv_and_json_name_fractions_as_fractions(tmp_path):
+    import io
+
+    import pandas as pd
+
+    (tmp_path / "gt.csv").write_text(GT)
+    # the leader is named on frames 1-3 of 6: found on half the leader frames
+    rows = "".join(f"{f},{i},{100 * i},10,50,100,1,{'leader' if i == 1 and f <= 3 else 'member'},\n"
+                   for f in range(1, 7) for i in (1, 2))
+    run = _run(tmp_path / "r", rows, frames_processed=6)
+    base = ["evaluate", run, "--gt", tmp_path / "gt.csv", "--table", "detection", "-q"]
+    result, _ = invoke(*base, "--format", "csv")
+    df = pd.read_csv(io.StringIO(result.output), index_col=0)
+    assert "Leader found (%)" not in df.columns and df.loc["gt", "Leader found (fraction)"] == 0.5
+    result, _ = invoke(*base, "--format", "json")
+    assert json.loads(result.output)["tables"]["detection"]["rows"][0]["Leader found (fraction)"] == 0.5
+    result, lines = invoke(*base)
+    header = next(line for line in lines if line.startswith("Test name"))
+    row = next(line for line in lines if line.startswith("gt "))
+    assert header.endswith("Leader found (%)") and row.split()[-1] == "50.0"  # shown in percent

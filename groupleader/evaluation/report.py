@@ -481,13 +481,23 @@ def render_latex(table: Table, decimals: int = 1, *, label: str | None = None, e
     return "\n".join(lines) + "\n"
 
 
+def _raw_label(table: Table, column) -> str:
+    """A column's name where its raw number is written (CSV, JSON): a ratio column is a fraction
+    there, so a name saying "(%)" says "(fraction)" instead (0.61, not 0.61 %)."""
+    label = _label(column)
+    if table.kinds.get(column) == "ratio" and "(%)" in label:
+        return label.replace("(%)", "(fraction)")
+    return label
+
+
 def render_csv(table: Table) -> str:
-    """Raw numbers, full precision (percent columns in percent, ratio columns as fractions)."""
+    """Raw numbers, full precision (percent columns in percent, ratio columns as fractions, named
+    so by :func:`_raw_label`)."""
     df = table.df.copy()
-    df.columns = [_label(c) for c in df.columns]
+    kinds = {_raw_label(table, c): table.kinds.get(c, "") for c in df.columns}
+    df.columns = list(kinds)
     for c in df.columns:
-        kind = table.kinds.get(c) or next((v for k, v in table.kinds.items() if _label(k) == c), "")
-        if kind == "int":
+        if kinds[c] == "int":
             df[c] = df[c].astype("Int64")
     if table.rowinfo:  # role logic, sampling rate and parameter hash on every row
         cols = list(dict.fromkeys(c for info in table.rowinfo.values() for c in info))
@@ -516,7 +526,7 @@ def table_records(table: Table) -> list[dict]:
         v = _jsonable(v)
         return int(v) if v is not None and table.kinds.get(c) == "int" else v
 
-    return [{(table.df.index.name or "name"): str(idx)} | {_label(c): value(c, v) for c, v in row.items()}
+    return [{(table.df.index.name or "name"): str(idx)} | {_raw_label(table, c): value(c, v) for c, v in row.items()}
             for idx, row in table.df.iterrows()]
 
 
