@@ -243,8 +243,16 @@ def _open_folder(path: Path, *, start: int, end: int | None, fps: float | None) 
                                    f"(groupleader analyze {path / recordings[0]})")
         raise InputError(path, "folder holds no images (.jpg, .png, ...) and no seqinfo.ini")
     images, notes = frame_images(path)
+    _check_start(path, start, len(images), "images")
     return Source(path, "images", folder_fps or DEFAULT_FPS, len(images), start, end, images=images,
                   fps_source=fps_source, notes=notes)
+
+
+def _check_start(path: Path, start: int, count: int | None, what: str) -> None:
+    """``--start`` past the last frame of a source whose count is exact (images, a log's messages):
+    an input error before any run folder is made, not an empty partial run."""
+    if count is not None and start > count:
+        raise InputError(path, f"--start {start} is after the last frame: the source has {count} {what}")
 
 
 def _open_mcap(path: Path, *, start: int, end: int | None, topic: str | None, fps: float | None) -> Source:
@@ -254,6 +262,7 @@ def _open_mcap(path: Path, *, start: int, end: int | None, topic: str | None, fp
     chosen = _resolve_topic(path, list_topics(path), topic)
     info = mcap_info(path)
     fps_source = "--fps" if fps else "assumed"
+    _check_start(path, start, chosen.count, f"messages on {chosen.topic}")
     if fps is None and chosen.count > 1 and info["duration_s"]:
         fps = round((chosen.count - 1) / info["duration_s"], 6)
         fps_source = "log times"

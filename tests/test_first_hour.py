@@ -230,3 +230,10 @@ def test_csv_and_json_name_fractions_as_fractions(tmp_path):
     header = next(line for line in lines if line.startswith("Test name"))
     row = next(line for line in lines if line.startswith("gt "))
     assert header.endswith("Leader found (%)") and row.split()[-1] == "50.0"  # shown in percent
+
+
+def test_start_after_the_last_image_is_refused_before_any_run_folder(tmp_path):
+    folder = _images(tmp_path / "img", 3)
+    result, lines = invoke("analyze", folder, "--start", 5, "--out", tmp_path / "run", "-q")
+    one_line(result, lines, 2, "--start 5 is after the last frame: the source has 3 images")
+    assert not (tmp_path / "run").exists()
