@@ -222,8 +222,14 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
     with open(out / "detections.csv") as fh:
         people = sum(1 for _ in fh) - 1
     if people == 0:  # empty tables look like a failure unless said
-        click.echo(f"note: no person was detected on any of the {frames} frames, so the run holds no roles, "
-                   "groups or leader", err=True)
+        from groupleader.tracking import tracker_kind
+
+        why = ""
+        if tracker_kind(params.matching, params.roles.mode) == "kalman" and frames < params.tracking.n_init:
+            why = (f"; the person tracker shows a person only once seen on {params.tracking.n_init} frames "
+                   "(tracking.n_init)")
+        where = "its one frame" if frames == 1 else f"any of its {frames} frames"
+        click.echo(f"note: the run has no person box on {where}, so no roles, groups or leader{why}", err=True)
 
 
 @cli.command("analyze-tracks")

@@ -201,7 +201,7 @@ def test_a_run_with_nobody_in_it_says_so(tmp_path):
         cv2.imwrite(str(folder / f"{k:04d}.png"), np.full((120, 160, 3), 60 + k, np.uint8))
     result, lines = invoke("analyze", folder, "--out", tmp_path / "run", "-q", "--no-video")
     assert result.exit_code == 0, result.output
-    assert lines[-1] == "note: no person was detected on any of the 4 frames, so the run holds no roles, groups or leader"
+    assert lines[-1] == "note: the run has no person box on any of its 4 frames, so no roles, groups or leader"
 
 
 def test_evaluate_groups_of_a_missing_folder_says_it_is_missing(tmp_path):
@@ -237,3 +237,13 @@ def test_start_after_the_last_image_is_refused_before_any_run_folder(tmp_path):
     result, lines = invoke("analyze", folder, "--start", 5, "--out", tmp_path / "run", "-q")
     one_line(result, lines, 2, "--start 5 is after the last frame: the source has 3 images")
     assert not (tmp_path / "run").exists()
+
+
+def test_a_single_frame_note_names_the_tracker_rule(tmp_path):
+    folder = tmp_path / "img"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "0001.png"), np.full((120, 160, 3), 60, np.uint8))
+    result, lines = invoke("analyze", folder, "--roles", "ours", "--out", tmp_path / "run", "-q", "--no-video")
+    assert result.exit_code == 0, result.output
+    assert lines[-1] == ("note: the run has no person box on its one frame, so no roles, groups or leader; the person "
+                         "tracker shows a person only once seen on 2 frames (tracking.n_init)")
