@@ -116,7 +116,7 @@ def plan(manifest: Manifest, out_root: Path, *, roles_mode: str | None = None,
 
 
 def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> list[str]:
-    """Jobs on ``workers`` processes (1: in this process); returns the names of failed jobs."""
+    """Jobs on ``workers`` processes (1: in this process); returns the failed jobs (name, error)."""
     failed = []
     if workers <= 1:
         for job in jobs:
@@ -126,7 +126,7 @@ def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> lis
             except (Exception, KeyboardInterrupt) as exc:
                 if isinstance(exc, KeyboardInterrupt):
                     raise
-                failed.append(job.name)
+                failed.append((job.name, exc))
                 log(f"{job.name}: failed: {exc}")
                 continue
             log(f"{job.name}: analysed in {time.perf_counter() - began:.1f} s")
@@ -153,15 +153,15 @@ def _run_local(jobs: list[Job], workers: int, log: Callable[[str], None]) -> lis
 
 
 def _collect(futures: dict, completed, log: Callable[[str], None], done: Callable[[], str]) -> list[str]:
-    """Wait for ``futures`` (future -> Job) in ``completed`` order; returns the failed jobs' names.
-    A failing video does not stop the others: it is logged and redone on the next run."""
+    """Wait for ``futures`` (future -> Job) in ``completed`` order; returns the failed jobs (name,
+    error). A failing video does not stop the others: it is logged and redone on the next run."""
     failed = []
     for future in completed:
         job = futures[future]
         try:
             future.result()
         except Exception as exc:
-            failed.append(job.name)
+            failed.append((job.name, exc))
             log(f"{job.name}: failed: {exc}")
             continue
         log(f"{job.name}: {done()}")
@@ -169,7 +169,7 @@ def _collect(futures: dict, completed, log: Callable[[str], None], done: Callabl
 
 
 def _run_dask(jobs: list[Job], address: str, log: Callable[[str], None]) -> list[str]:
-    """One Dask task per job on the cluster at ``address``; returns the names of failed jobs."""
+    """One Dask task per job on the cluster at ``address``; returns the failed jobs (name, error)."""
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
@@ -186,6 +186,18 @@ def _run_dask(jobs: list[Job], address: str, log: Callable[[str], None]) -> list
     finally:
         client.close()
     return failed
+
+
+def _failure(failed: list[tuple[str, BaseException]], todo: int, manifest: Path) -> Exception:
+    """One line for the videos that failed, with the first one's reason (``-q`` hides the log).
+    When every video failed on its input (a missing source) no run folder was started: exit 2 and
+    no word of partial folders."""
+    names = ", ".join(name for name, _ in failed)
+    first = str(failed[0][1]) if len(failed) == 1 else f"first {failed[0][0]}: {failed[0][1]}"
+    if all(isinstance(exc, InputError) for _, exc in failed):
+        return InputError(manifest, f"{len(failed)} of {todo} videos could not be analysed: {names} ({first})")
+    return ProcessingError(f"{len(failed)} of {todo} videos failed: {names} ({first}); the run folders of "
+                           "those that started are marked partial; run batch again to redo them")
 
 
 def run_batch(manifest: str | Path | Manifest, *, out_dir: Path | None = None, workers: int = 1,
@@ -216,8 +228,7 @@ def run_batch(manifest: str | Path | Manifest, *, out_dir: Path | None = None, w
         with sigterm_as_exception():
             failed = _run_dask(todo, dask, log) if dask else _run_local(todo, workers, log)
         if failed:
-            raise ProcessingError(f"{len(failed)} of {len(todo)} videos failed: {', '.join(failed)} "
-                                  "(their run folders are marked partial; run batch again to redo them)")
+            raise _failure(failed, len(todo), m.path)
     videos: dict[str, VideoSpec] = {v.name: v for v in m.videos}
     evals = [evaluate_video(videos[job.name], Path(job.out_dir), params=params, sampling_rate=sampling_rate,
                             allow_partial=allow_partial, expect_params=job.params)

@@ -247,3 +247,11 @@ def test_a_single_frame_note_names_the_tracker_rule(tmp_path):
     assert result.exit_code == 0, result.output
     assert lines[-1] == ("note: the run has no person box on its one frame, so no roles, groups or leader; the person "
                          "tracker shows a person only once seen on 2 frames (tracking.n_init)")
+
+
+def test_batch_names_why_a_video_failed_even_when_quiet(tmp_path):
+    (tmp_path / "gt.csv").write_text(GT)
+    (tmp_path / "m.toml").write_text('name = "m"\n[[video]]\nname = "a"\nsource = "gone.mp4"\ngt = "gt.csv"\n')
+    result, lines = invoke("batch", tmp_path / "m.toml", "--runs", tmp_path / "runs", "-q")
+    one_line(result, lines, 2, "1 of 1 videos could not be analysed: a", f"{tmp_path / 'gone.mp4'}: no such file")
+    assert "partial" not in lines[0] and not (tmp_path / "runs" / "a").exists()
