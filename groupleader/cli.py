@@ -471,7 +471,8 @@ def compare(run_dirs, gt, roles_file, roles, manifest, runs_roots, labels, iou, 
     text = compare_command(run_dirs=run_dirs, gt=gt, roles=roles_file, manifest=manifest, runs_roots=runs_roots,
                            labels=labels, iou=iou, sampling_rate=sampling_rate, total_frames=total_frames,
                            name=name, fmt=fmt, which=which, decimals=decimals, figure=figure, out=out,
-                           allow_partial=allow_partial, latex_label=latex_label, latex_env=latex_env)
+                           allow_partial=allow_partial, latex_label=latex_label, latex_env=latex_env,
+                           log=lambda msg: click.echo(msg, err=True))
     if out is None:
         click.echo(text, nl=False)
 

@@ -255,3 +255,22 @@ def test_batch_names_why_a_video_failed_even_when_quiet(tmp_path):
     result, lines = invoke("batch", tmp_path / "m.toml", "--runs", tmp_path / "runs", "-q")
     one_line(result, lines, 2, "1 of 1 videos could not be analysed: a", f"{tmp_path / 'gone.mp4'}: no such file")
     assert "partial" not in lines[0] and not (tmp_path / "runs" / "a").exists()
+
+
+def test_compare_warns_when_its_runs_analysed_other_sources_or_match_nobody(tmp_path):
+    (tmp_path / "gt.csv").write_text(GT)
+    good = "".join(f"{f},{i},{100 * i},10,50,100,1,member,\n" for f in range(1, 7) for i in (1, 2))
+    far = "".join(f"{f},{i},{300 + 10 * i},300,50,100,1,member,\n" for f in range(1, 7) for i in (1, 2))
+    a = _run(tmp_path / "a", good, frames_processed=6)
+    b = _run(tmp_path / "b", far, frames_processed=6)
+    for run, src in ((a, "one.mp4"), (b, "other.mp4")):  # what analyze records of its source
+        meta = json.loads((run / "params.json").read_text())
+        meta["source"] = {"path": src, "resolved": f"/videos/{src}", "start": 1}
+        (run / "params.json").write_text(json.dumps(meta))
+    result, lines = invoke("compare", a, b, "--gt", tmp_path / "gt.csv", "--allow-partial")
+    assert result.exit_code == 0, result.output
+    warnings = [line for line in lines if line.startswith("warning: ")]
+    assert any("2 different sources" in w and "/videos/one.mp4" in w and "/videos/other.mp4" in w for w in warnings)
+    assert any(w.startswith("warning: b: ") and "12 of 12 labelled people (100 %) matched no box" in w
+               for w in warnings)
+    assert not any(w.startswith("warning: a: ") and "matched no box" in w for w in warnings)

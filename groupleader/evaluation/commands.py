@@ -173,13 +173,32 @@ def _group_text(run_dir: Path, groups: Path, gt: Path | None, roles: Path | None
     return render([group_table([score], notes=notes)], fmt, decimals=decimals)
 
 
+def _sources_differ(run_dirs: Sequence[Path]) -> list[str]:
+    """Variants of one video scored against one ground truth should have analysed one source."""
+    from groupleader.evaluation.run import read_params
+
+    seen: dict[str, Path] = {}
+    for r in run_dirs:
+        source = (read_params(r) or {}).get("source")
+        where = source.get("resolved") or source.get("path") if isinstance(source, dict) else source
+        if isinstance(where, str):
+            seen.setdefault(where, Path(r))
+    if len(seen) < 2:
+        return []
+    shown = "; ".join(f"{run} analysed {src}" for src, run in list(seen.items())[:3])
+    return [f"the run folders analysed {len(seen)} different sources ({shown}), scored against one ground truth"]
+
+
 def compare_command(*, run_dirs: Sequence[Path], gt: Path | None, roles: Path | None, manifest: Path | None,
                     runs_roots: Sequence[Path], labels: Sequence[str], iou: float, sampling_rate: int | None,
                     total_frames: int | None, name: str | None, fmt: str, decimals: int, figure: Path | None,
                     out: Path | None, which: str = "compare", allow_partial: bool = False,
-                    latex_label: str | None = None, latex_env: str = "table*") -> str:
+                    latex_label: str | None = None, latex_env: str = "table*",
+                    log: Callable[[str], None] | None = None) -> str:
     """Table 2's cells of several variants side by side (Tables 2 and 3 of the paper); with
-    ``which`` another table of ``evaluate`` (or ``all``), once per variant, titled by the variant."""
+    ``which`` another table of ``evaluate`` (or ``all``), once per variant, titled by the variant.
+    ``log`` gets the warnings evaluate prints (ground truth nearly nobody matched, run folders
+    that analysed different sources)."""
     _refuse_overwriting_inputs({"--output": out, "--figure": figure}, *run_dirs, gt, roles, manifest)
     params = EvalParams(iou_threshold=iou)
     if manifest is not None:
@@ -203,6 +222,14 @@ def compare_command(*, run_dirs: Sequence[Path], gt: Path | None, roles: Path | 
         variants = {label: [evaluate_run(r, truth, params=eparams, name=row, total_frames=total_frames,
                                          allow_partial=allow_partial)]
                     for label, r in zip(names, run_dirs)}
+        if log:
+            for warning in _sources_differ(run_dirs):
+                log(f"warning: {warning}")
+    if log:
+        for label, evals in variants.items():
+            for ev in evals:
+                for warning in ev.warnings:
+                    log(f"warning: {label}: {warning}")
     if which != "compare":
         tables = [dataclasses.replace(t, key=f"{t.key}:{label}", title=f"{label}: {t.title}")
                   for label, evals in variants.items() for t in select_tables(evals, which, fmt)]
