@@ -248,7 +248,8 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
                    "classifier fitted on labelled sequences).")
 @click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE",
               help="Override a roles.* or tracks.* parameter, e.g. --set tracks.body_height=1.75.")
-def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, sets):
+@click.option("--quiet", "-q", is_flag=True, help="No summary line (as -q of the other commands).")
+def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, sets, quiet):
     """Decide groups and roles from TRACKS, trajectories without video.
 
     TRACKS is MOTChallenge tracker output (frame,id,x,y,w,h,... in pixels) or an OpenTraj/BIWI
@@ -284,7 +285,8 @@ def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, s
         refuse_existing_run(out)
     with RunLock(out):
         summary = run_tracks(tracks, out_dir=out, roles=role_params, tracks=track_params, homography=homography)
-    click.echo(f"{summary['frames']} frames, {summary['people']} people in {summary['seconds']:.1f} s -> {out}")
+    if not quiet:
+        click.echo(f"{summary['frames']} frames, {summary['people']} people in {summary['seconds']:.1f} s -> {out}")
 
 
 @cli.command()

@@ -183,8 +183,8 @@ def test_bad_trajectory_files_name_their_line(tmp_path, text, needles):
 
 def test_render_of_a_trajectory_run_asks_for_the_images_and_names_the_frames_it_has(tmp_path):
     (tmp_path / "t.txt").write_text("".join(f"{f},1,{10 + 2 * f},10,20,40\n" for f in range(1, 6)))
-    result, _ = invoke("analyze-tracks", tmp_path / "t.txt", "--out", tmp_path / "run")
-    assert result.exit_code == 0, result.output
+    result, lines = invoke("analyze-tracks", tmp_path / "t.txt", "--out", tmp_path / "run", "-q")
+    assert result.exit_code == 0 and lines == [], result.output  # -q as in the other commands
     result, lines = invoke("render", tmp_path / "run", "--frame", 2, "--out", tmp_path / "f.png")
     one_line(result, lines, 2, "a run of analyze-tracks", "give --source")
     folder = _images(tmp_path / "img", 5)
