@@ -6,7 +6,7 @@ import click
 
 from groupleader import __version__
 from groupleader.cli_vocab import ROLE_LOGICS, Renamed, RoleLogic, VocabCommand
-from groupleader.errors import GroupleaderError
+from groupleader.errors import GroupleaderError, InputError
 
 
 class _Group(click.Group):
@@ -113,7 +113,39 @@ def refuse_existing_run(out) -> None:
         except InputError:
             meta = None
         held = f"holds a run ({describe_run(meta)})" if meta else "is not empty"
+        if meta and meta.get("partial"):
+            # after Ctrl-C or a failure the user's next step is this same command: say what stopped
+            done, total = meta.get("frames_processed"), meta.get("total_frames")
+            of = f" of {total}" if isinstance(total, int) and total else ""
+            why = meta.get("error") or "stopped early"
+            held = (f"holds a partial run ({describe_run(meta)}; {done}{of} frames, stopped: "
+                    f"{'interrupted' if why == 'KeyboardInterrupt' else why})")
         raise InputError(out, f"{held}; pass --overwrite to replace it, or choose another --out")
+
+
+def _run_stamp(out) -> tuple | None:
+    """What identifies the params.json in ``out`` now (a run that fails replaces it)."""
+    try:
+        st = (out / "params.json").stat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def _kept(out, before: tuple | None) -> str | None:
+    """After a failed analyze: where the frames it computed went, when this run wrote them."""
+    import json
+
+    if _run_stamp(out) in (None, before):
+        return None
+    try:
+        meta = json.loads((out / "params.json").read_text())
+    except (OSError, ValueError):
+        return None
+    done = meta.get("frames_processed")
+    if not meta.get("partial") or not isinstance(done, int):
+        return None
+    return f"{done} frame{'' if done == 1 else 's'} kept in {out}, marked partial in its params.json"
 
 
 @cli.command()
@@ -169,13 +201,35 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
     if not overwrite:
         refuse_existing_run(out)
     began = time.perf_counter()
-    run_analyze(src, out_dir=out, params=params, render_video=not no_video, progress=not quiet,
-                mcap_out=Path(mcap_out) if mcap_out else None)
+    before = _run_stamp(out)
+    try:
+        run_analyze(src, out_dir=out, params=params, render_video=not no_video, progress=not quiet,
+                    mcap_out=Path(mcap_out) if mcap_out else None)
+    except KeyboardInterrupt:
+        kept = _kept(out, before)
+        click.echo(f"interrupted: {kept or 'nothing was written'}", err=True)
+        click.get_current_context().exit(130)
+    except GroupleaderError as exc:
+        kept = _kept(out, before)
+        if kept and not isinstance(exc, InputError):
+            exc.args = (f"{str(exc).replace('; the frames before it are kept', '')} ({kept})",)
+        raise
     seconds = time.perf_counter() - began
     import json
 
     frames = json.loads((out / "params.json").read_text())["frames_processed"]
     click.echo(f"{frames} frames in {seconds:.1f} s ({frames / max(seconds, 1e-9):.1f} frames/s) -> {out}")
+    with open(out / "detections.csv") as fh:
+        people = sum(1 for _ in fh) - 1
+    if people == 0:  # empty tables look like a failure unless said
+        from groupleader.tracking import tracker_kind
+
+        why = ""
+        if tracker_kind(params.matching, params.roles.mode) == "kalman" and frames < params.tracking.n_init:
+            why = (f"; the person tracker shows a person only once seen on {params.tracking.n_init} frames "
+                   "(tracking.n_init)")
+        where = "its one frame" if frames == 1 else f"any of its {frames} frames"
+        click.echo(f"note: the run has no person box on {where}, so no roles, groups or leader{why}", err=True)
 
 
 @cli.command("analyze-tracks")
@@ -194,7 +248,8 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
                    "classifier fitted on labelled sequences).")
 @click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE",
               help="Override a roles.* or tracks.* parameter, e.g. --set tracks.body_height=1.75.")
-def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, sets):
+@click.option("--quiet", "-q", is_flag=True, help="No summary line (as -q of the other commands).")
+def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, sets, quiet):
     """Decide groups and roles from TRACKS, trajectories without video.
 
     TRACKS is MOTChallenge tracker output (frame,id,x,y,w,h,... in pixels) or an OpenTraj/BIWI
@@ -230,7 +285,8 @@ def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, s
         refuse_existing_run(out)
     with RunLock(out):
         summary = run_tracks(tracks, out_dir=out, roles=role_params, tracks=track_params, homography=homography)
-    click.echo(f"{summary['frames']} frames, {summary['people']} people in {summary['seconds']:.1f} s -> {out}")
+    if not quiet:
+        click.echo(f"{summary['frames']} frames, {summary['people']} people in {summary['seconds']:.1f} s -> {out}")
 
 
 @cli.command()
@@ -417,7 +473,8 @@ def compare(run_dirs, gt, roles_file, roles, manifest, runs_roots, labels, iou, 
     text = compare_command(run_dirs=run_dirs, gt=gt, roles=roles_file, manifest=manifest, runs_roots=runs_roots,
                            labels=labels, iou=iou, sampling_rate=sampling_rate, total_frames=total_frames,
                            name=name, fmt=fmt, which=which, decimals=decimals, figure=figure, out=out,
-                           allow_partial=allow_partial, latex_label=latex_label, latex_env=latex_env)
+                           allow_partial=allow_partial, latex_label=latex_label, latex_env=latex_env,
+                           log=lambda msg: click.echo(msg, err=True))
     if out is None:
         click.echo(text, nl=False)
 
@@ -556,10 +613,13 @@ def render(run_dir, frames, out, source):
     import cv2
 
     from groupleader.errors import InputError
-    from groupleader.render import draw
-    from groupleader.replay import frame_results, strip
+    from groupleader.render import draw, run_caption
+    from groupleader.replay import frame_results, run_meta, strip
 
-    images = [draw(result) for result in frame_results(run_dir, list(frames), source=source)]
+    meta = run_meta(run_dir)
+    mode = (meta.get("params") or {}).get("roles", {}).get("mode") if isinstance(meta.get("params"), dict) else None
+    caption = run_caption(mode, meta.get("params_hash"))
+    images = [draw(result, caption=caption) for result in frame_results(run_dir, list(frames), source=source)]
     image = images[0] if len(images) == 1 else strip(images)
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
