@@ -101,53 +101,6 @@ def default_run_dir(name: str, params, mode: str | None = None) -> "Path":
     return Path("runs") / f"{name}-{mode or params.roles.mode}-{params_hash(params)}"
 
 
-def refuse_existing_run(out) -> None:
-    """A folder holding anything is not silently replaced: one line saying what is there."""
-    from groupleader.errors import InputError
-    from groupleader.evaluation.run import read_params
-    from groupleader.provenance import describe_run
-
-    if out.is_dir() and any(out.iterdir()):
-        try:
-            meta = read_params(out)
-        except InputError:
-            meta = None
-        held = f"holds a run ({describe_run(meta)})" if meta else "is not empty"
-        if meta and meta.get("partial"):
-            # after Ctrl-C or a failure the user's next step is this same command: say what stopped
-            done, total = meta.get("frames_processed"), meta.get("total_frames")
-            of = f" of {total}" if isinstance(total, int) and total else ""
-            why = meta.get("error") or "stopped early"
-            held = (f"holds a partial run ({describe_run(meta)}; {done}{of} frames, stopped: "
-                    f"{'interrupted' if why == 'KeyboardInterrupt' else why})")
-        raise InputError(out, f"{held}; pass --overwrite to replace it, or choose another --out")
-
-
-def _run_stamp(out) -> tuple | None:
-    """What identifies the params.json in ``out`` now (a run that fails replaces it)."""
-    try:
-        st = (out / "params.json").stat()
-    except OSError:
-        return None
-    return st.st_ino, st.st_mtime_ns
-
-
-def _kept(out, before: tuple | None) -> str | None:
-    """After a failed analyze: where the frames it computed went, when this run wrote them."""
-    import json
-
-    if _run_stamp(out) in (None, before):
-        return None
-    try:
-        meta = json.loads((out / "params.json").read_text())
-    except (OSError, ValueError):
-        return None
-    done = meta.get("frames_processed")
-    if not meta.get("partial") or not isinstance(done, int):
-        return None
-    return f"{done} frame{'' if done == 1 else 's'} kept in {out}, marked partial in its params.json"
-
-
 @cli.command()
 @click.argument("source", type=click.Path(path_type=str))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False),
@@ -195,22 +148,23 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
         click.echo(f"note: {src.path}: {note}", err=True)
     out = Path(out_dir) if out_dir else default_run_dir(src.name, params)
     from groupleader.pipeline import source_files
-    from groupleader.runfolder import check_not_inside
+    from groupleader.runfolder import (check_not_inside, empty_run_note, kept_after_failure, refuse_existing_run,
+                                       run_stamp)
 
     check_not_inside(source_files(src), out)  # before "not empty": that the input would go is the news
     if not overwrite:
         refuse_existing_run(out)
     began = time.perf_counter()
-    before = _run_stamp(out)
+    before = run_stamp(out)
     try:
         run_analyze(src, out_dir=out, params=params, render_video=not no_video, progress=not quiet,
                     mcap_out=Path(mcap_out) if mcap_out else None)
     except KeyboardInterrupt:
-        kept = _kept(out, before)
+        kept = kept_after_failure(out, before)
         click.echo(f"interrupted: {kept or 'nothing was written'}", err=True)
         click.get_current_context().exit(130)
     except GroupleaderError as exc:
-        kept = _kept(out, before)
+        kept = kept_after_failure(out, before)
         if kept and not isinstance(exc, InputError):
             exc.args = (f"{str(exc).replace('; the frames before it are kept', '')} ({kept})",)
         raise
@@ -219,17 +173,9 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
 
     frames = json.loads((out / "params.json").read_text())["frames_processed"]
     click.echo(f"{frames} frames in {seconds:.1f} s ({frames / max(seconds, 1e-9):.1f} frames/s) -> {out}")
-    with open(out / "detections.csv") as fh:
-        people = sum(1 for _ in fh) - 1
-    if people == 0:  # empty tables look like a failure unless said
-        from groupleader.tracking import tracker_kind
-
-        why = ""
-        if tracker_kind(params.matching, params.roles.mode) == "kalman" and frames < params.tracking.n_init:
-            why = (f"; the person tracker shows a person only once seen on {params.tracking.n_init} frames "
-                   "(tracking.n_init)")
-        where = "its one frame" if frames == 1 else f"any of its {frames} frames"
-        click.echo(f"note: the run has no person box on {where}, so no roles, groups or leader{why}", err=True)
+    note = empty_run_note(out, frames, params)
+    if note:
+        click.echo(note, err=True)
 
 
 @cli.command("analyze-tracks")
@@ -275,7 +221,7 @@ def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, s
     except (KeyError, ValueError, TypeError) as exc:
         raise click.BadParameter(str(exc).strip('"'), param_hint="--set") from None
     from groupleader.params import to_dict
-    from groupleader.runfolder import RunLock, check_not_inside
+    from groupleader.runfolder import RunLock, check_not_inside, refuse_existing_run
 
     # the hash of the params analyze_tracks writes into params.json
     out = Path(out_dir) if out_dir else default_run_dir(

@@ -173,3 +173,63 @@ class RunLock:
 
     def __exit__(self, *exc) -> None:
         self.release()
+
+
+def refuse_existing_run(out) -> None:
+    """A folder holding anything is not silently replaced: one line saying what is there."""
+    from groupleader.evaluation.run import read_params
+    from groupleader.provenance import describe_run
+
+    if out.is_dir() and any(out.iterdir()):
+        try:
+            meta = read_params(out)
+        except InputError:
+            meta = None
+        held = f"holds a run ({describe_run(meta)})" if meta else "is not empty"
+        if meta and meta.get("partial"):
+            # after Ctrl-C or a failure the user's next step is this same command: say what stopped
+            done, total = meta.get("frames_processed"), meta.get("total_frames")
+            of = f" of {total}" if isinstance(total, int) and total else ""
+            why = meta.get("error") or "stopped early"
+            held = (f"holds a partial run ({describe_run(meta)}; {done}{of} frames, stopped: "
+                    f"{'interrupted' if why == 'KeyboardInterrupt' else why})")
+        raise InputError(out, f"{held}; pass --overwrite to replace it, or choose another --out")
+
+
+def run_stamp(out) -> tuple | None:
+    """What identifies the params.json in ``out`` now (a run that fails replaces it)."""
+    try:
+        st = (out / "params.json").stat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def kept_after_failure(out, before: tuple | None) -> str | None:
+    """After a failed analyze: where the frames it computed went, when this run wrote them."""
+    if run_stamp(out) in (None, before):
+        return None
+    try:
+        meta = json.loads((out / "params.json").read_text())
+    except (OSError, ValueError):
+        return None
+    done = meta.get("frames_processed")
+    if not meta.get("partial") or not isinstance(done, int):
+        return None
+    return f"{done} frame{'' if done == 1 else 's'} kept in {out}, marked partial in its params.json"
+
+
+def empty_run_note(out: Path, frames: int, params) -> str | None:
+    """A note for a finished run without a single person box: its empty tables would otherwise
+    look like a failure. ``params``: the run's AnalyzeParams."""
+    with open(out / "detections.csv") as fh:
+        if sum(1 for _ in fh) > 1:
+            return None
+    from groupleader.tracking import tracker_kind
+
+    why = ""
+    if tracker_kind(params.matching, params.roles.mode) == "kalman" and frames < params.tracking.n_init:
+        why = (f"; the person tracker shows a person only once seen on {params.tracking.n_init} frames "
+               "(tracking.n_init)")
+    where = "its one frame" if frames == 1 else f"any of its {frames} frames"
+    return f"note: the run has no person box on {where}, so no roles, groups or leader{why}"
