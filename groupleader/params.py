@@ -848,6 +848,13 @@ class RoleParams:
     #: the same tables; benchmarks/README.md "Role stability: TUD-Campus under a resize").
     #: 0: off.
     ours_front_final: int = 8
+    #: A lone gesturer (the hard case of 4.2: only the leader detected) leads only while no
+    #: group has formed. Once a group of two or more carries the roles, someone standing apart
+    #: from it cannot be its leader, even while it has none yet (ours: TUD-Stadtmitte at every
+    #: second frame named the man standing at the shop window leader of the walking couple's
+    #: frames; benchmarks/README.md "Role stability: every second frame"). False: the lone
+    #: gesturer leads whenever no group has a leader.
+    ours_lone_needs_no_group: bool = True
 
 
 @dataclass(frozen=True)

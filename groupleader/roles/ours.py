@@ -630,7 +630,7 @@ class OurRoles:
                     roles[leader] = LEADER
                     leaders.append(leader)
             rank += 1
-        if not group_leader and self.p.ours_role_groups > 0:
+        if not group_leader and self.p.ours_role_groups > 0 and not (self.p.ours_lone_needs_no_group and rank):
             # Hard case (4.2): "the leader is the only person not occluded and the one
             # successfully identified"; a lone gesturer leads until the group shows up.
             lone = self._gesturer([ev for t, ev in self.tracks.items() if t not in group_of])
