@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from groupleader.params import RoleParams
 from groupleader.roles.ours import OurRoles
@@ -392,3 +393,60 @@ def test_the_box_her_id_slid_onto_goes_back_to_its_walker_not_to_a_nearer_lost_o
     logic = logic_after(frames, RECLAIM)
     assert logic._person_of[1] == 2 and logic._person_of[2] == 1
     assert logic.tracks[3].last_seen == 58
+
+
+def pair_abreast_and_a_still_gesturer():
+    """Two walkers abreast (ids 1, 2: 30 px apart, under the 50 px front margin) and, far from
+    them, a man standing still whose box moves inside (id 3: motion share 0.06, never walking)."""
+    return {1: person(100, 440, moves=((5, 120, 1.8),)), 2: person(130, 444, moves=((5, 120, 1.8),)),
+            3: person(1100, 440, gestures=((5, 120),))}
+
+
+def test_a_still_man_apart_does_not_lead_a_walking_group_without_a_leader():
+    # TUD-Stadtmitte at every second frame: the walking couple had no leader yet, and the man
+    # standing at the shop window took the lead as a lone gesturer. Nobody leads a pair abreast.
+    released = replay(frames_of(pair_abreast_and_a_still_gesturer(), 120))
+    for f in (30, 60, 90, 120):
+        assert roles_on(released, f) == {1: MEMBER, 2: MEMBER, 3: NON_MEMBER}
+
+
+def test_without_the_gate_the_still_man_is_named_leader():
+    # The scenario does reach the lone-gesturer rule: with the gate off he leads.
+    params = dataclasses.replace(OURS, ours_lone_needs_no_group=False)
+    released = replay(frames_of(pair_abreast_and_a_still_gesturer(), 120), params)
+    assert roles_on(released, 60) == {1: MEMBER, 2: MEMBER, 3: LEADER}
+
+
+def test_a_lone_gesturer_still_leads_while_no_group_has_formed():
+    # Paper 4.2's hard case: only the leader is detected. A walker passing alone forms no group.
+    people = {3: person(1100, 440, gestures=((5, 120),)), 4: person(100, 300, moves=((5, 120, 1.5),))}
+    released = replay(frames_of(people, 120))
+    for f in (60, 120):
+        assert roles_on(released, f) == {3: LEADER, 4: NON_MEMBER}
+
+
+def guide_seen_22_frames():
+    """A guide (id 1) 0.9 heights ahead of her follower (id 2), both walking right at 3.6 px a
+    frame and in view on frames 1-22 only (a clip at half the frame rate: 44 frames at full
+    rate); a bystander (id 3) stands far off until frame 90."""
+    people = {1: person(400, 440, moves=((1, 90, 3.6),)), 2: person(220, 444, moves=((1, 90, 3.6),)),
+              3: person(1100, 300)}
+    gone = {(f, i) for f in range(23, 91) for i in (1, 2)}
+    return frames_of(people, 90, absent=gone)
+
+
+def test_the_short_guide_is_named_with_windows_of_half_the_frames():
+    # The cause of the failure below: every evidence window counts frames. Halved (the windows'
+    # seconds at the halved rate), the same boxes name her.
+    half = dataclasses.replace(OURS, ours_velocity_frames=6, ours_min_common=4, ours_front_chances=12)
+    released = replay(guide_seen_22_frames(), half)
+    assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
+
+
+@pytest.mark.xfail(strict=True, reason="evidence windows count frames: a velocity over 12 frames, 8 common "
+                   "frames to link, 25 judged frames to be front-most; a guide in view for 22 frames is "
+                   "never named (TUD-Stadtmitte at every second frame). Windows in seconds break "
+                   "PETS09-S3-MF1 at 7 fps (benchmarks/README.md 'Role stability: every second frame').")
+def test_a_guide_in_view_for_22_frames_is_named_leader():
+    released = replay(guide_seen_22_frames())
+    assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
