@@ -632,7 +632,9 @@ class OurRoles:
             rank += 1
         if not group_leader and self.p.ours_role_groups > 0 and not (self.p.ours_lone_needs_no_group and rank):
             # Hard case (4.2): "the leader is the only person not occluded and the one
-            # successfully identified"; a lone gesturer leads until the group shows up.
+            # successfully identified"; a lone gesturer leads until the group shows up. Once a
+            # group has formed (``rank``), its leader is among its people or nobody: someone
+            # standing apart is not leading it (``ours_lone_needs_no_group``).
             lone = self._gesturer([ev for t, ev in self.tracks.items() if t not in group_of])
             if lone is not None:
                 roles[lone] = LEADER
