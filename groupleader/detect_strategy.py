@@ -175,10 +175,15 @@ class Interpolate(Strategy):
         if item.key:
             dets = self.hog(item)
             with self.clock("propagate"):
-                done = self.interpolator.close(item, gray, _scaled(dets, s))
+                done = self.interpolator.close(item, gray, _scaled(dets, s), self._detect_between)
         # Boxes back from the grey frame's scale (exact for a power of two: only LK's boxes move).
         for ready, carried in done:
             yield ready, _scaled(carried, 1 / s)
+
+    def _detect_between(self, item: InFlight) -> Detections:
+        """HOG on a frame between keyframes where people cross (``interp_crossing``), in this
+        thread, on the grey frame's scale. Its time counts in the ``propagate`` stage."""
+        return _scaled(self.detect(item.frame, item.box), self.params.propagate_scale)
 
     def flush(self) -> Released:
         yield from super().flush()

@@ -72,7 +72,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
                  "ours_max_groups:>=0 ours_recent_boxes:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
                  "ours_front_final:>=0 ours_swap:>=0")
-_ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
+_ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 interp_crossing:0..1 interp_crossing_height:>=1 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
                     "lk_levels:>=0 lk_max_corners:>=1 lk_min_points:>=1 lk_fb_error:>=0 lk_scale_range:>0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
@@ -971,6 +971,17 @@ class PipelineParams:
     #: (a person HOG missed at the other end); weaker ones over the half next to their detection.
     #: Ours: 1.0 is below the median margin of HOG's boxes on the real sequences (2.2).
     interp_confident: float = 1.0
+    #: ``interpolate``: people crossing. When a box left unpaired at one keyframe overlaps a paired
+    #: box of the other by IoU >= this, pairing by overlap is a guess (HOG sees two people as one
+    #: box), so HOG also runs on the middle frame between, and each half is paired (and split
+    #: again) the same way; the boxes between stay blends, of the pairs found through the middle.
+    #: 0 = off. Ours: measured in benchmarks/README.md "Role stability: --fast at crossings".
+    interp_crossing: float = 0.0
+    #: ``interp_crossing``: inside a crossing, boxes whose heights differ by more than this factor
+    #: are not paired (a box over two people is taller than either). Ours: measured in
+    #: benchmarks/README.md "Role stability: --fast at crossings" (1.3: above the 1.04-1.11 of
+    #: the crossing pairs looked at there, below the 1.78 of the box over two walkers it removes).
+    interp_crossing_height: float = 1.3
     #: Where HOG looks: ``frame`` (everywhere, the paper) or ``motion`` (the motion box of 4.1 grown
     #: by one detection window; the whole frame on frames without a motion box).
     detect_regions: str = "frame"

@@ -10,9 +10,12 @@ the median shift (robust to corners on the background) and the median ratio of p
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import cv2
 import numpy as np
 
+from groupleader.matching import iou_matrix
 from groupleader.params import PipelineParams
 from groupleader.types import Detections
 
@@ -35,6 +38,30 @@ def shift_and_scale(old: np.ndarray, new: np.ndarray) -> tuple[float, float, flo
         if ok.any():
             scale = float(np.median(after[ok] / before[ok]))
     return dx, dy, scale
+
+
+def crossing(iou: np.ndarray, pairs: np.ndarray, threshold: float) -> bool:
+    """True when people cross between two keyframes: a box left unpaired on one side overlaps a
+    paired box of the other side at IoU >= ``threshold`` (> 0).
+
+    iou: (N, M) overlaps of one keyframe's boxes, carried onto the other's frame, with that
+    frame's boxes; pairs: (K, 2) rows ``[row, column]`` of their pairing. Two people HOG sees
+    as one box (or one box that becomes two) leave one of them unpaired beside the box both
+    could be: the pairing there is a guess, and a wrong guess slides one person's box onto the
+    other. People side by side, each paired with a box of their own, are no crossing.
+    """
+    near = iou >= threshold
+    lone0 = np.setdiff1d(np.arange(iou.shape[0]), pairs[:, 0])
+    lone1 = np.setdiff1d(np.arange(iou.shape[1]), pairs[:, 1])
+    return bool(near[np.ix_(lone0, pairs[:, 1])].any() or near[np.ix_(pairs[:, 0], lone1)].any())
+
+
+def chain_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Pairs t0 -> tm (K1, 2) and tm -> t1 (K2, 2) chained into t0 -> t1 (K, 2), by t0 index:
+    a box paired at both steps through the same middle box."""
+    via = {int(k): int(j) for k, j in second}
+    out = [(int(i), via[int(k)]) for i, k in first if int(k) in via]
+    return np.array(sorted(out), dtype=int).reshape(-1, 2)
 
 
 class BoxPropagator:
@@ -163,7 +190,14 @@ class SegmentInterpolator:
     - a box found only at t0 is carried forward, and one found only at t1 carried backward, by
       a :class:`PointChain`; over the whole interval when its SVM margin reaches ``interp_confident``
       (a person HOG missed at the other end), else only over the half next to its own detection
-      (HOG's one-frame false positives then last about as long as at every-frame HOG).
+      (HOG's one-frame false positives then last about as long as at every-frame HOG);
+    - where people cross (:func:`crossing` at IoU ``interp_crossing`` > 0, between t0's boxes
+      carried to t1 and t1's boxes) and :meth:`close` was given a detector, the middle frame
+      between is detected too and the pairs are found through it (:func:`chain_pairs`), each
+      half paired the same way and split again where people still cross; inside a crossing,
+      boxes of heights more than ``interp_crossing_height`` apart are not paired. The frames
+      between stay blends and carried boxes, so HOG on the middle frame decides who is who and
+      nothing else. ``extra_detections`` counts the frames detected so.
     """
 
     def __init__(self, *, params: PipelineParams = PipelineParams()):
@@ -172,6 +206,7 @@ class SegmentInterpolator:
         self._start: tuple[np.ndarray, Detections] | None = None  # (grey, detections) at t0
         self._chain: PointChain | None = None  # t0's boxes followed forward
         self._held: list[tuple[object, np.ndarray, Detections]] = []  # (payload, grey, forward boxes)
+        self.extra_detections = 0  # frames between keyframes given their own detections (crossings)
 
     def add(self, payload, gray: np.ndarray) -> list[tuple[object, Detections]]:
         """Hold a frame between keyframes (grey (H, W) uint8); nothing is finished yet, unless no
@@ -182,9 +217,20 @@ class SegmentInterpolator:
         self._held.append((payload, gray, self._chain.step(prev_gray, gray)))
         return []
 
-    def close(self, payload, gray: np.ndarray, dets: Detections) -> list[tuple[object, Detections]]:
-        """Keyframe t1 with its HOG ``dets``: the held frames' boxes, then this frame's."""
-        out = self._finish(gray, dets) if self._start is not None else []
+    def close(self, payload, gray: np.ndarray, dets: Detections,
+              detect: Callable[[object], Detections] | None = None) -> list[tuple[object, Detections]]:
+        """Keyframe t1 with its HOG ``dets``: the held frames' boxes, then this frame's.
+
+        detect: a held frame's payload -> its detections (on the grey frame's scale), asked for
+        where people cross (``interp_crossing``); None: every held frame is interpolated."""
+        out = []
+        if self._start is not None:
+            gray0, start = self._start
+            last_gray = self._held[-1][1] if self._held else gray0
+            forward = [fw for _, _, fw in self._held] + [self._chain.step(last_gray, gray)]
+            held = [(payload_, gray_) for payload_, gray_, _ in self._held]
+            out = list(zip([payload_ for payload_, _ in held],
+                           self._between(start, held, forward, gray, dets, detect)))
         self._start, self._held = (gray, dets), []
         self._chain = PointChain(gray, dets, propagator=self.propagator)
         return out + [(payload, dets)]
@@ -195,28 +241,60 @@ class SegmentInterpolator:
         self._held = []
         return out
 
-    def _finish(self, gray: np.ndarray, dets: Detections) -> list[tuple[object, Detections]]:
-        # The same Hungarian IoU pairing evaluate uses; imported here so scipy loads only when
-        # interpolation runs.
-        from groupleader.evaluation.matching import associate
+    def _between(self, start: Detections, held: list[tuple[object, np.ndarray]], forward: list[Detections],
+                 gray: np.ndarray, dets: Detections, detect) -> list[Detections]:
+        """Boxes of the ``held`` (payload, grey) frames between a keyframe's ``start`` boxes and
+        ``dets`` on ``gray``; ``forward``: ``start`` carried onto each held frame, then onto ``gray``."""
+        return self._blend(start, held, forward, gray, dets, self._pairing(start, held, forward, gray, dets, detect))
+
+    def _pairing(self, start: Detections, held: list[tuple[object, np.ndarray]], forward: list[Detections],
+                 gray: np.ndarray, dets: Detections, detect, *, inside: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Who is who at the two ends: (pairs (K, 2) ``[start index, dets index]``, start's
+        unpaired, dets' unpaired). Where people cross (and ``detect`` is given), the middle
+        held frame is detected and the two halves' pairings are chained; ``inside``: this is
+        such a half, where boxes of different heights are not paired."""
+        from groupleader.evaluation.matching import assign  # scipy loads only when interpolation runs
 
         p = self.params
-        gray0, start = self._start
-        span = len(self._held) + 1  # L
-        last_gray = self._held[-1][1] if self._held else gray0
-        arrived = self._chain.step(last_gray, gray)  # t0's boxes carried onto t1
-        pairs, only0, only1 = associate(arrived.xywh, dets.xywh, iou_threshold=p.interp_iou)
+        iou = iou_matrix(forward[-1].xywh, dets.xywh)
+        if inside:
+            # A crossing is where HOG gives one box to two people; such a box is taller than
+            # either, so a height jump is the merged box, not the person.
+            ratio = start.xywh[:, 3][:, None] / np.maximum(dets.xywh[:, 3][None], 1e-9)
+            iou = np.where(np.maximum(ratio, 1 / np.maximum(ratio, 1e-9)) > p.interp_crossing_height, 0.0, iou)
+        pairs = assign(iou, iou_threshold=p.interp_iou)
+        pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
+        if held and detect is not None and p.interp_crossing > 0 and crossing(iou, pairs, p.interp_crossing):
+            m = len(held) // 2
+            mid_payload, mid_gray = held[m]
+            mid = detect(mid_payload)
+            self.extra_detections += 1
+            chain, after, prev = PointChain(mid_gray, mid, propagator=self.propagator), [], mid_gray
+            for _, cur in held[m + 1:] + [(None, gray)]:
+                after.append(chain.step(prev, cur))
+                prev = cur
+            pairs = chain_pairs(self._pairing(start, held[:m], forward[:m + 1], mid_gray, mid, detect, inside=True)[0],
+                                self._pairing(mid, held[m + 1:], after, gray, dets, detect, inside=True)[0])
+        return (pairs, np.setdiff1d(np.arange(len(start)), pairs[:, 0]), np.setdiff1d(np.arange(len(dets)), pairs[:, 1]))
+
+    def _blend(self, start: Detections, held: list[tuple[object, np.ndarray]], forward: list[Detections],
+               gray: np.ndarray, dets: Detections, pairing: tuple[np.ndarray, np.ndarray, np.ndarray]
+               ) -> list[Detections]:
+        p = self.params
+        span = len(held) + 1  # L
+        pairs, only0, only1 = pairing
         # t1's unpaired boxes carried backward, frame by frame, onto the held frames.
-        backward: list[Detections] = [Detections.empty()] * len(self._held)
+        backward: list[Detections] = [Detections.empty()] * len(held)
         if len(only1):
             chain, cur_gray = PointChain(gray, Detections(dets.xywh[only1], dets.scores[only1]),
                                          propagator=self.propagator), gray
-            for i in range(len(self._held) - 1, -1, -1):
-                backward[i], cur_gray = chain.step(cur_gray, self._held[i][1]), self._held[i][1]
+            for i in range(len(held) - 1, -1, -1):
+                backward[i], cur_gray = chain.step(cur_gray, held[i][1]), held[i][1]
         sure0 = start.scores[only0] >= p.interp_confident
         sure1 = dets.scores[only1] >= p.interp_confident
         out = []
-        for i, (payload, _, fw) in enumerate(self._held):
+        for i, fw in enumerate(forward[:-1]):
             o = i + 1
             w = o / span
             boxes = [(1 - w) * start.xywh[pairs[:, 0]] + w * dets.xywh[pairs[:, 1]]]
@@ -228,5 +306,5 @@ class SegmentInterpolator:
             keep1 = sure1 | near1
             boxes.append(backward[i].xywh[keep1])
             scores.append(backward[i].scores[keep1])
-            out.append((payload, Detections(np.concatenate(boxes).reshape(-1, 4), np.concatenate(scores))))
+            out.append(Detections(np.concatenate(boxes).reshape(-1, 4), np.concatenate(scores)))
         return out
