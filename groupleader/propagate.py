@@ -206,7 +206,7 @@ class SegmentInterpolator:
         self._start: tuple[np.ndarray, Detections] | None = None  # (grey, detections) at t0
         self._chain: PointChain | None = None  # t0's boxes followed forward
         self._held: list[tuple[object, np.ndarray, Detections]] = []  # (payload, grey, forward boxes)
-        self.extra_detections = 0  # frames between keyframes given their own detections (crossings)
+        self.extra_detections = 0  # frames between keyframes HOG also ran on (crossings)
 
     def add(self, payload, gray: np.ndarray) -> list[tuple[object, Detections]]:
         """Hold a frame between keyframes (grey (H, W) uint8); nothing is finished yet, unless no
@@ -254,7 +254,9 @@ class SegmentInterpolator:
         unpaired, dets' unpaired). Where people cross (and ``detect`` is given), the middle
         held frame is detected and the two halves' pairings are chained; ``inside``: this is
         such a half, where boxes of different heights are not paired."""
-        from groupleader.evaluation.matching import assign  # scipy loads only when interpolation runs
+        # The same Hungarian IoU pairing evaluate uses; imported here so scipy loads only when
+        # interpolation runs.
+        from groupleader.evaluation.matching import assign
 
         p = self.params
         iou = iou_matrix(forward[-1].xywh, dets.xywh)
