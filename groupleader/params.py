@@ -71,7 +71,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
                  "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
                  "ours_max_groups:>=0 ours_recent_boxes:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_final:>=0 ours_swap:>=0 ours_reclaim:>=0")
+                 "ours_front_final:>=0 ours_swap:>=0 ours_reclaim:>=0 ours_stale_link:>=0")
 _ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 interp_crossing:0..1 interp_crossing_height:>=1 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
                     "lk_levels:>=0 lk_max_corners:>=1 lk_min_points:>=1 lk_fb_error:>=0 lk_scale_range:>0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
@@ -855,6 +855,17 @@ class RoleParams:
     #: frames; benchmarks/README.md "Role stability: every second frame"). False: the lone
     #: gesturer leads whenever no group has a leader.
     ours_lone_needs_no_group: bool = True
+    #: A link to a person unseen for more than this many frames stops joining groups once
+    #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
+    #: one and nearer to where the person was last seen. A pair is judged only on frames where
+    #: both are seen, so without it a stranger who walked beside one of a pair for a few
+    #: seconds stays in their group for as long as HOG misses that one (``ours_forget``, 150
+    #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
+    #: frames 75-300; benchmarks/README.md "Role stability: a stranger kept in a group by a link
+    #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
+    #: pair whose partner has no other companion keeps its link: nobody seen contradicts it.
+    #: 0: off.
+    ours_stale_link: int = 25
 
 
 @dataclass(frozen=True)

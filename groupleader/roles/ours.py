@@ -13,7 +13,9 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   heights and image speeds, ``ours_one_depth``), with hysteresis
   (``ours_affinity_off``); a linked pair still in step up to ``ours_keep_apart`` heights apart
   keeps its link (a file of visitors stretches behind its guide). Groups merge by average linkage (``ours_group_linkage``), so one
-  link cannot chain strangers into a group. Every group gets a persistent id
+  link cannot chain strangers into a group. A link to someone HOG no longer sees stops counting
+  once a companion of that person who stayed nearer to where they were last seen is seen far
+  from this one (``ours_stale_link``). Every group gets a persistent id
   (``Detections.group_ids``, kept by the majority of its members) and a leader where the
   evidence supports one; the first ``ours_role_groups`` (the one together longest keeps the
   place, ``ours_primary_margin``) carry leader/member in ``roles``; everyone else is a
@@ -486,13 +488,14 @@ class OurRoles:
         against, so one spurious link (strangers pausing at one shop window) cannot chain two
         groups and a bystander into one big group that takes the roles."""
         clusters = [[t] for t in sorted(self.tracks)]
+        links = self.linked - self._contradicted_links()
 
         def linkage(a: list[int], b: list[int]) -> float:
             known = linked = 0
             for x in a:
                 for y in b:
                     key = (min(x, y), max(x, y))
-                    if key in self.linked:
+                    if key in links:
                         known += 1
                         linked += 1
                     elif self.near.get(key, 0) >= self.p.ours_min_common:
@@ -531,6 +534,31 @@ class OurRoles:
                     comps[-best[1]].sort()
         groups = [sorted(g) for g in comps.values() if len(g) >= 2]
         return sorted(groups, key=lambda g: (-len(g), -self.weight(g), g[0]))
+
+    def _contradicted_links(self) -> set[tuple[int, int]]:
+        """Links (a, p) that no longer join groups (``ours_stale_link``): p unseen for more than
+        that many frames, a seen now, and every other seen companion q linked to p further than
+        ``ours_keep_apart`` from a. The link itself is kept: p seen again is judged afresh."""
+        stale = self.p.ours_stale_link
+        if stale <= 0 or not self.linked:
+            return set()
+        now = self._last_frame or 0
+        seen = {t for t, ev in self.tracks.items() if ev.last_seen == now}
+        out = set()
+        for key in self.linked:
+            for a, p in (key, key[::-1]):
+                if a not in seen or p in seen or self.tracks[p].last_seen >= now - stale:
+                    continue
+                # Of two companions that have parted, the one nearer to where p was last seen
+                # keeps p: the one who walked off is the one the missing evidence would contradict.
+                where = self.tracks[p].foot
+                mine = float(np.hypot(*(self.tracks[a].foot - where)))
+                if any((min(p, q), max(p, q)) in self.linked
+                       and self._gap(self.tracks[a], self.tracks[q]) > self.p.ours_keep_apart
+                       and float(np.hypot(*(self.tracks[q].foot - where))) < mine
+                       for q in seen if q != a):
+                    out.add(key)
+        return out
 
     def weight(self, group: list[int]) -> float:
         """Frames the group has been together: linked frames summed over its pairs, not decayed
