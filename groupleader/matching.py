@@ -25,6 +25,12 @@ def center_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.norm(ca[:, None, :] - cb[None, :, :], axis=2)
 
 
+def leftovers(pairs: np.ndarray, n_a: int, n_b: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (sorted) of the ``n_a`` rows and ``n_b`` columns that no row of ``pairs`` (K, 2)
+    ``[a index, b index]`` uses: the unmatched of either side."""
+    return np.setdiff1d(np.arange(n_a), pairs[:, 0]), np.setdiff1d(np.arange(n_b), pairs[:, 1])
+
+
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(M, 4), (N, 4) xywh -> (M, N) intersection over union."""
     a = np.asarray(a, dtype=float).reshape(-1, 4)

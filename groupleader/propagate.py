@@ -15,7 +15,7 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
-from groupleader.matching import iou_matrix
+from groupleader.matching import iou_matrix, leftovers
 from groupleader.params import PipelineParams
 from groupleader.types import Detections
 
@@ -51,8 +51,7 @@ def crossing(iou: np.ndarray, pairs: np.ndarray, threshold: float) -> bool:
     other. People side by side, each paired with a box of their own, are no crossing.
     """
     near = iou >= threshold
-    lone0 = np.setdiff1d(np.arange(iou.shape[0]), pairs[:, 0])
-    lone1 = np.setdiff1d(np.arange(iou.shape[1]), pairs[:, 1])
+    lone0, lone1 = leftovers(pairs, *iou.shape)
     return bool(near[np.ix_(lone0, pairs[:, 1])].any() or near[np.ix_(pairs[:, 0], lone1)].any())
 
 
@@ -256,7 +255,7 @@ class SegmentInterpolator:
         such a half, where boxes of different heights are not paired."""
         # The same Hungarian IoU pairing evaluate uses; imported here so scipy loads only when
         # interpolation runs.
-        from groupleader.evaluation.matching import assign
+        from groupleader.evaluation.matching import associate_iou
 
         p = self.params
         iou = iou_matrix(forward[-1].xywh, dets.xywh)
@@ -265,8 +264,7 @@ class SegmentInterpolator:
             # either, so a height jump is the merged box, not the person.
             ratio = start.xywh[:, 3][:, None] / np.maximum(dets.xywh[:, 3][None], 1e-9)
             iou = np.where(np.maximum(ratio, 1 / np.maximum(ratio, 1e-9)) > p.interp_crossing_height, 0.0, iou)
-        pairs = assign(iou, iou_threshold=p.interp_iou)
-        pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
+        pairs, only0, only1 = associate_iou(iou, iou_threshold=p.interp_iou)
         if held and detect is not None and p.interp_crossing > 0 and crossing(iou, pairs, p.interp_crossing):
             m = len(held) // 2
             mid_payload, mid_gray = held[m]
@@ -278,7 +276,8 @@ class SegmentInterpolator:
                 prev = cur
             pairs = chain_pairs(self._pairing(start, held[:m], forward[:m + 1], mid_gray, mid, detect, inside=True)[0],
                                 self._pairing(mid, held[m + 1:], after, gray, dets, detect, inside=True)[0])
-        return (pairs, np.setdiff1d(np.arange(len(start)), pairs[:, 0]), np.setdiff1d(np.arange(len(dets)), pairs[:, 1]))
+            only0, only1 = leftovers(pairs, len(start), len(dets))
+        return pairs, only0, only1
 
     def _blend(self, start: Detections, held: list[tuple[object, np.ndarray]], forward: list[Detections],
                gray: np.ndarray, dets: Detections, pairing: tuple[np.ndarray, np.ndarray, np.ndarray]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from groupleader.matching import iou_matrix
+from groupleader.matching import iou_matrix, leftovers
 
 #: Cost of a forbidden pair; above the total cost of any allowed assignment (each <= 1).
 _FORBIDDEN = 1e6
@@ -42,11 +42,14 @@ def associate(pred_xywh: np.ndarray, gt_xywh: np.ndarray, *, iou_threshold: floa
     """
     pred_xywh = np.asarray(pred_xywh, dtype=float).reshape(-1, 4)
     gt_xywh = np.asarray(gt_xywh, dtype=float).reshape(-1, 4)
-    matches = assign(iou_matrix(pred_xywh, gt_xywh), iou_threshold=iou_threshold)
+    return associate_iou(iou_matrix(pred_xywh, gt_xywh), iou_threshold=iou_threshold)
+
+
+def associate_iou(iou: np.ndarray, *, iou_threshold: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`associate` on a given (N, M) IoU matrix (one its caller has already edited)."""
+    matches = assign(iou, iou_threshold=iou_threshold)
     matches = matches[np.argsort(matches[:, 0], kind="stable")]
-    unmatched_pred = np.setdiff1d(np.arange(len(pred_xywh)), matches[:, 0])
-    unmatched_gt = np.setdiff1d(np.arange(len(gt_xywh)), matches[:, 1])
-    return matches, unmatched_pred, unmatched_gt
+    return (matches, *leftovers(matches, *iou.shape))
 
 
 def frame_slices(frame: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -537,8 +537,9 @@ class OurRoles:
 
     def _contradicted_links(self) -> set[tuple[int, int]]:
         """Links (a, p) that no longer join groups (``ours_stale_link``): p unseen for more than
-        that many frames, a seen now, and every other seen companion q linked to p further than
-        ``ours_keep_apart`` from a. The link itself is kept: p seen again is judged afresh."""
+        that many frames, a seen now, and another companion q linked to p seen now, further than
+        ``ours_keep_apart`` from a and nearer than a to p's last foot. The link itself is kept:
+        p seen again is judged afresh."""
         stale = self.p.ours_stale_link
         if stale <= 0 or not self.linked:
             return set()
