@@ -324,9 +324,7 @@ def _analyze_locked(src: Source, out_dir: Path, *, params: AnalyzeParams, render
     writer = RunWriter(out_dir, meta=meta, keep=keep)
     renderer = None
     if render_video:
-        from groupleader.render import VideoRenderer
-
-        from groupleader.render import run_caption
+        from groupleader.render import VideoRenderer, run_caption
 
         renderer = VideoRenderer(writer.work_dir / "annotated.mp4", src.fps,
                                  caption=run_caption(params.roles.mode, writer.meta.get("params_hash")))

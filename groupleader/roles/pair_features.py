@@ -61,7 +61,7 @@ def lag_correlation(ua: np.ndarray, ub: np.ndarray, lags: int) -> float:
     lags = min(lags, n - 1)
     for k in range(-lags, lags + 1):
         a = ua[max(0, -k):n - max(0, k)]
-        b = ub[max(0, k):n - max(0, -k)] if k >= 0 else ub[:n + k]
+        b = ub[max(0, k):n - max(0, -k)]
         dots = (a * b).sum(axis=1)
         dots = dots[~np.isnan(dots)]
         if len(dots):
