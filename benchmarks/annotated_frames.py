@@ -24,14 +24,18 @@ import cv2
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from groupleader import render  # noqa: E402
-from groupleader.replay import frame_results  # noqa: E402
+from groupleader.io.replay import frame_results
+from groupleader.render import annotate as render
 
 
 def old_render(rev: str):
-    """groupleader/render.py as of ``rev``, imported as a module of its own."""
-    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:groupleader/render.py"], check=True,
-                          capture_output=True, text=True).stdout
+    """The frame renderer as of ``rev`` (``groupleader/render/annotate.py``, ``groupleader/render.py``
+    before the layout move), imported as a module of its own."""
+    for path in ("groupleader/render/annotate.py", "groupleader/render.py"):
+        shown = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{path}"], capture_output=True, text=True)
+        if shown.returncode == 0:
+            break
+    text = shown.stdout
     path = Path(tempfile.mkdtemp()) / "render_before.py"
     path.write_text(text)
     spec = importlib.util.spec_from_file_location("render_before", path)

@@ -23,8 +23,8 @@ TABLES = ("detections.csv", "motion.csv", "leader.csv", "params.json")
 
 def main() -> None:
     from benchmarks.speed import machine
-    from groupleader.batch import run_batch
     from groupleader.evaluation.manifest import read_manifest
+    from groupleader.pipeline.batch import run_batch
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--manifest", type=Path, default=ROOT / "datasets" / "real.toml")

@@ -4,11 +4,11 @@ For every video of a manifest (default ``datasets/real.toml``), each detector se
 on every frame (results cached by frame content under ``--cache``; time is the wall ms of one
 ``detect`` call with OpenCV on one thread, all settings in this one process):
 
-* ``hog``: :class:`groupleader.people.PeopleDetector` at ``hog.upscale`` 1.50 and 1.51;
-* ``ssd``: :class:`groupleader.ssd.SSDDetector` at ``detector.ssd_input`` 400x300, 404x303 and
+* ``hog``: :class:`groupleader.detect.people.PeopleDetector` at ``hog.upscale`` 1.50 and 1.51;
+* ``ssd``: :class:`groupleader.detect.ssd.SSDDetector` at ``detector.ssd_input`` 400x300, 404x303 and
   396x297 (1 % either way), and 300x300 (the training size);
-* ``union``: :func:`groupleader.detectors.union` of the two at each SSD size (HOG 1.50);
-* ``auto``: :func:`groupleader.detectors.choose` per video.
+* ``union``: :func:`groupleader.detect.detectors.union` of the two at each SSD size (HOG 1.50);
+* ``auto``: :func:`groupleader.detect.detectors.choose` per video.
 
 Detector recall / precision: one-to-one IoU >= 0.5 matching of the raw boxes against every
 ground-truth frame in range. Role accuracy: ``groupleader analyze`` with ``roles.mode=ours``
@@ -38,13 +38,14 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from groupleader import detectors  # noqa: E402
-from groupleader.evaluation.gt import read_ground_truth  # noqa: E402
-from groupleader.evaluation.manifest import read_manifest  # noqa: E402
-from groupleader.evaluation.matching import associate  # noqa: E402
-from groupleader.params import DetectorParams, HOGParams, to_dict  # noqa: E402
-from groupleader.sources import open_source  # noqa: E402
-from groupleader.types import Detections  # noqa: E402
+from groupleader.core.boxes import associate
+from groupleader.core.params import to_dict
+from groupleader.core.types import Detections
+from groupleader.detect import detectors
+from groupleader.detect.params import DetectorParams
+from groupleader.evaluation.gt import read_ground_truth
+from groupleader.evaluation.manifest import read_manifest
+from groupleader.io.sources import open_source
 
 #: label -> (kind, overrides); raw settings run a detector, the others combine cached ones.
 RAW = {"hog": ("hog", {"hog.upscale": 1.50}), "hog 1.51": ("hog", {"hog.upscale": 1.51}),
@@ -59,14 +60,14 @@ def image_key(image: np.ndarray) -> str:
 
 
 def _detector(kind: str, over: dict):
-    from groupleader.params import AnalyzeParams
+    from groupleader.pipeline.params import AnalyzeParams
 
     params = AnalyzeParams().with_overrides(over)
     if kind == "hog":
-        from groupleader.people import PeopleDetector
+        from groupleader.detect.people import PeopleDetector
 
         return PeopleDetector(params=params.hog), params.hog
-    from groupleader.ssd import SSDDetector
+    from groupleader.detect.ssd import SSDDetector
 
     return SSDDetector(params=params.detector), params.detector
 
@@ -128,7 +129,7 @@ def detection_scores(video, store: dict) -> tuple[float, float]:
 
 
 def role_accuracy(video, store: dict, over: dict, runs: Path) -> float:
-    from groupleader.evaluation.runner import build_params, ensure_run, evaluate_video, overrides_for
+    from groupleader.pipeline.runner import build_params, ensure_run, evaluate_video, overrides_for
 
     params = build_params({**overrides_for(video, roles_mode="ours"), "pipeline.track_leader": False, **over})
     tag = hashlib.sha1(json.dumps(to_dict(params), sort_keys=True, default=str).encode()).hexdigest()[:10]

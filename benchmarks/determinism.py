@@ -8,7 +8,7 @@
    several parameter sets, with OpenCV / HOG threads 1/0 (the reference), 2/2, 8/2 and 8/4; the
    SHA-1 of every table is compared with the reference.
 
-3. ``pairing``: ``detectMultiScale`` and the level-by-level pyramid (``groupleader.pyramid``, what
+3. ``pairing``: ``detectMultiScale`` and the level-by-level pyramid (``groupleader.detect.pyramid``, what
    ``PeopleDetector`` uses) on the batch test's synthetic frames, ``--rounds`` times on 1, 2 and
    8 threads: calls whose (box, weight) pairs differ from a 1-thread ``detectMultiScale``.
    OpenCV appends a level's boxes and its weights under two separate locks, so on several
@@ -86,7 +86,7 @@ def hog_experiment() -> None:
                 began = time.perf_counter()
                 if concurrent:
                     with ThreadPoolExecutor(concurrent) as pool:
-                        got = list(pool.map(lambda im: one(im, scale, width, meanshift), images))
+                        got = list(pool.map(lambda im: one(im, scale, width, meanshift), images))  # noqa: B023  (mapped within this iteration)
                 else:
                     got = [one(im, scale, width, meanshift) for im in images]
                 ref = ref or got
@@ -98,7 +98,7 @@ def hog_experiment() -> None:
 
 
 def pairing_experiment(rounds: int) -> None:
-    from groupleader.pyramid import LevelDetector
+    from groupleader.detect.pyramid import LevelDetector
     from groupleader.synth.render import iter_scenario_frames
 
     hog = cv2.HOGDescriptor()
@@ -138,8 +138,8 @@ SETTINGS = [(1, 0), (2, 2), (8, 2), (8, 4)]  # (OpenCV threads, pipeline.hog_thr
 
 
 def cost_experiment(rounds: int) -> None:
-    from groupleader.people import PeopleDetector
-    from groupleader.sources import open_source
+    from groupleader.detect.people import PeopleDetector
+    from groupleader.io.sources import open_source
 
     video = DATA / "tud-stadtmitte" / "TUD-Stadtmitte.mp4"
     images = [f.image for f in open_source(video, end=8)]
@@ -162,8 +162,8 @@ def cost_experiment(rounds: int) -> None:
 
 
 def analyze_experiment(end: int) -> None:
-    from groupleader.params import AnalyzeParams
-    from groupleader.pipeline import analyze
+    from groupleader.pipeline.params import AnalyzeParams
+    from groupleader.pipeline.video import analyze
 
     digests: dict[tuple, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:

@@ -29,18 +29,17 @@ from pathlib import Path
 from benchmarks.resolution import VIDEO
 from benchmarks.speed import ROOT, machine, parse_variant
 
-
 #: Run in the variant's tree: prints frames/s of analyze end to end, or (stages) ms/frame per stage.
 CHILD = r"""
 import json, sys, tempfile, time
 from pathlib import Path
 import cv2
-from groupleader.params import FAST, AnalyzeParams
+from groupleader.pipeline.params import FAST, AnalyzeParams
 sets, end, stages, video = json.loads(sys.argv[1])
 params = AnalyzeParams().with_overrides({**FAST, **sets})
 if stages:
-    from groupleader.pipeline import run
-    from groupleader.sources import open_source
+    from groupleader.pipeline.video import run
+    from groupleader.io.sources import open_source
     cv2.setNumThreads(1)
     params = params.with_overrides({"pipeline.hog_threads": 0, "pipeline.decode_ahead": 0})
     totals = {}
@@ -48,7 +47,7 @@ if stages:
     n = sum(1 for _ in run(iter(open_source(video, end=end)), params, stage_times=totals))
     print(json.dumps({k: 1000 * v / n for k, v in totals.items()}))
 else:
-    from groupleader.pipeline import analyze
+    from groupleader.pipeline.video import analyze
     with tempfile.TemporaryDirectory() as tmp:
         began, cpu, main = time.perf_counter(), time.process_time(), time.thread_time()
         analyze(video, out_dir=Path(tmp), params=params, render_video=False, progress=False, end=end)
@@ -68,7 +67,7 @@ def measure(tree: Path, sets: dict, end: int | None, stages: bool):
 
 
 def main() -> None:
-    from groupleader.params import AnalyzeParams
+    from groupleader.pipeline.params import AnalyzeParams
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variant", action="append", required=True,

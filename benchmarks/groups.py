@@ -42,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from groupleader.params import RoleParams, TracksParams  # noqa: E402
+from groupleader.roles.params import RoleParams, TracksParams
 
 DATA = ROOT.parent / "shared" / "datasets" / "opentraj-groups"
 SEQUENCES = {"ETH": "biwi_eth", "Hotel": "biwi_hotel", "Zara01": "ucy_zara01"}
@@ -144,8 +144,8 @@ class LinkGroups:
 def run_one(job: tuple[str, str, dict]) -> dict:
     """(sequence, logic, role overrides) -> scores; the run folder is cached by its arguments."""
     from groupleader.evaluation.groups import read_run_groups, read_true_groups, score_groups, stated_note
-    from groupleader.params import AnalyzeParams
-    from groupleader.trajectories import analyze_tracks
+    from groupleader.pipeline.params import AnalyzeParams
+    from groupleader.pipeline.tracks import analyze_tracks
 
     seq, logic, overrides = job
     folder = DATA / SEQUENCES[seq]
@@ -190,7 +190,7 @@ def leadership(results: list[dict]) -> str:
     """The leadership rules on each run's groups (members = the majority partition)."""
     from groupleader.evaluation.groups import majority_partition, read_run_groups
     from groupleader.evaluation.leadership import RULES, LeadershipParams, leaders
-    from groupleader.trajectories import interpolate, read_trajectories
+    from groupleader.pipeline.tracks import interpolate, read_trajectories
 
     lines = ["| sequence | logic | groups | " + " | ".join(f"{r} named | {r} stable" for r in RULES)
              + " | rules agree |", "|---|---|---|" + "---|---|" * len(RULES) + "---|"]
@@ -242,15 +242,20 @@ def real_sequences(logics: list[str]) -> str:
 
     import roles_compare as rc
 
+    from groupleader.core.types import Frame, FrameResult
+    from groupleader.evaluation.groups import (
+        TrueGroups,
+        groups_from_roles,
+        map_tracks_to_gt,
+        read_run_groups,
+        score_groups,
+    )
     from groupleader.evaluation.gt import read_ground_truth
-    from groupleader.evaluation.groups import (TrueGroups, groups_from_roles, map_tracks_to_gt, read_run_groups,
-                                               score_groups)
-    from groupleader.outputs import RunWriter
-    from groupleader.params import MatchingParams, TrackingParams
-    from groupleader.pipeline import make_role_logic
+    from groupleader.io.outputs import RunWriter
+    from groupleader.pipeline.video import make_role_logic
     from groupleader.roles.common import ActivenessFilter
-    from groupleader.tracking import make_tracker
-    from groupleader.types import Frame, FrameResult
+    from groupleader.track.params import MatchingParams, TrackingParams
+    from groupleader.track.tracking import make_tracker
 
     lines = ["| video | logic | truth | pairwise P | pairwise R | pairwise F1 | groups@2/3 F1 | found groups |",
              "|---|---|---|---|---|---|---|---|"]
@@ -278,8 +283,8 @@ def real_sequences(logics: list[str]) -> str:
 
             def finish(released):
                 for index, d in released:
-                    active.observe(d, index)
-                    writer.write(FrameResult(Frame(index, 0, blank), None, d))
+                    active.observe(d, index)  # noqa: B023  (called within this iteration)
+                    writer.write(FrameResult(Frame(index, 0, blank), None, d))  # noqa: B023
 
             for index, d, box in rc.cached_frames(det):
                 m = matcher.update(d, index)
@@ -322,8 +327,8 @@ def pair_scores(sequences: list[str], grid: dict = PAIR_GRID) -> dict[tuple, dic
     import itertools
 
     from groupleader.evaluation.groups import read_true_groups
+    from groupleader.pipeline.tracks import interpolate, read_trajectories
     from groupleader.roles.ours_groups import judge, judge_wide, pair_links
-    from groupleader.trajectories import interpolate, read_trajectories
 
     base = TracksParams()
     keys = tuple(grid)
@@ -417,7 +422,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     OUT = args.out  # run_one's folders; workers read the module's OUT
     base = dict(s.split("=", 1) for s in args.sets)
-    from groupleader.params import _coerce
+    from groupleader.core.params import _coerce
 
     for k, v in list(base.items()):
         base[k] = _coerce(v, getattr(RoleParams(), k))

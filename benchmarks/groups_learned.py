@@ -33,14 +33,14 @@ for p in (ROOT, ROOT / "benchmarks"):
     if str(p) not in sys.path:
         sys.path.insert(0, str(p))
 
-from groups import DATA, FPS, SEQUENCES, partition_scores  # noqa: E402
+from groups import DATA, FPS, SEQUENCES, partition_scores
 
-from groupleader.evaluation.groups import read_true_groups  # noqa: E402
-from groupleader.params import TracksParams  # noqa: E402
-from groupleader.roles.ours_groups import PairLink  # noqa: E402
-from groupleader.roles.pair_features import FEATURES, pair_features, settings  # noqa: E402
-from groupleader.roles.pair_model import SHIPPED, fit  # noqa: E402
-from groupleader.trajectories import interpolate, read_trajectories  # noqa: E402
+from groupleader.evaluation.groups import read_true_groups
+from groupleader.pipeline.tracks import interpolate, read_trajectories
+from groupleader.roles.ours_groups import PairLink
+from groupleader.roles.pair_features import FEATURES, pair_features, settings
+from groupleader.roles.pair_model import SHIPPED, fit
+from groupleader.roles.params import TracksParams
 
 #: Thresholds tried on the training sequences.
 TAUS = tuple(np.round(np.arange(0.1, 0.91, 0.05), 2).tolist())

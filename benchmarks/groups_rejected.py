@@ -28,12 +28,12 @@ for p in (ROOT, ROOT / "benchmarks"):
     if str(p) not in sys.path:
         sys.path.insert(0, str(p))
 
-from groups import DATA, FPS, SEQUENCES, partition_scores  # noqa: E402
+from groups import DATA, FPS, SEQUENCES, partition_scores
 
-from groupleader.evaluation.groups import read_true_groups  # noqa: E402
-from groupleader.params import TracksParams  # noqa: E402
-from groupleader.roles.ours_groups import PairLink, pair_links  # noqa: E402
-from groupleader.trajectories import interpolate, read_trajectories  # noqa: E402
+from groupleader.evaluation.groups import read_true_groups
+from groupleader.pipeline.tracks import interpolate, read_trajectories
+from groupleader.roles.ours_groups import PairLink, pair_links
+from groupleader.roles.params import TracksParams
 
 WIDE = {"pair_wide_near": 1.47, "pair_wide_seconds": 11.0, "pair_wide_share": 0.7}
 

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from groupleader.params import HOGParams
-from groupleader.people import PeopleDetector
-from groupleader.sources import open_source
-from groupleader.types import Detections
+from groupleader.core.types import Detections
+from groupleader.detect.params import HOGParams
+from groupleader.detect.people import PeopleDetector
+from groupleader.io.sources import open_source
 
 SEQUENCES = {
     "pets09-s3mf1": "img",

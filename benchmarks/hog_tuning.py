@@ -1,9 +1,9 @@
 """HOG people-detector tuning on the shared real sequences (paper 3.2: "more than 30 training tests").
 
-Each trial is one :class:`groupleader.params.HOGParams`; it runs on every 3rd-5th frame of the
+Each trial is one :class:`groupleader.detect.params.HOGParams`; it runs on every 3rd-5th frame of the
 four shared MOT sequences and is scored per sequence against ``gt/gt.txt``: detections and
 ground-truth boxes are matched one-to-one per frame (Hungarian, IoU >= 0.5, with
-:func:`groupleader.evaluation.matching.associate`, as ``evaluate`` does) and recall,
+:func:`groupleader.core.boxes.associate`, as ``evaluate`` does) and recall,
 precision and F1 are counted over the sampled frames. Ground-truth rows with conf 0 (MOT's
 "ignore", only in PETS09-S2L1) are neither required nor counted against a detection that hits
 them. Time is CPU ms per frame of ``PeopleDetector.detect`` (``time.process_time``) with OpenCV
@@ -31,9 +31,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from groupleader.evaluation.matching import associate, iou_matrix
-from groupleader.params import HOGParams
-from groupleader.people import PeopleDetector
+from groupleader.core.boxes import associate
+from groupleader.detect.params import HOGParams
+from groupleader.detect.people import PeopleDetector
+from groupleader.evaluation.matching import iou_matrix
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "datasets"
 IOU_MIN = 0.5

@@ -1,4 +1,4 @@
-"""Person-tracker benchmark: the paper's matcher, ours (groupleader.tracking), bytetracker, norfair.
+"""Person-tracker benchmark: the paper's matcher, ours (groupleader.track.tracking), bytetracker, norfair.
 
 Every tracker gets the same HOG detections (the pipeline's people detector with default
 parameters, computed once per sequence and cached under ``--cache``), frame by frame, on the
@@ -38,9 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
-from groupleader.params import HOGParams, MatchingParams, TrackingParams, to_dict
-from groupleader.sources import open_source
-from groupleader.types import Detections
+from groupleader.core.params import to_dict
+from groupleader.core.types import Detections
+from groupleader.detect.params import HOGParams
+from groupleader.io.sources import open_source
+from groupleader.track.params import MatchingParams, TrackingParams
 
 ROOT = Path(__file__).resolve().parent.parent
 MANIFEST = ROOT / "datasets" / "real.toml"
@@ -79,7 +81,7 @@ def cached_detections(seq: dict, cache: Path, hog: HOGParams = HOGParams(), *,
     key = hashlib.sha1(json.dumps([seq["name"], seq["end"], to_dict(hog)], sort_keys=True).encode()).hexdigest()[:12]
     path = cache / f"dets_{seq['name']}_{key}.npz"
     if not path.exists():
-        from groupleader.people import PeopleDetector
+        from groupleader.detect.people import PeopleDetector
 
         detector = PeopleDetector(params=hog)
         # benchmarks/stability.py's cache of the same detector (frame SHA-1 -> boxes), if any.
@@ -122,14 +124,14 @@ def seq_fps(seq: dict) -> float:
 
 
 class Ours:
-    name = "ours (groupleader.tracking)"
+    name = "ours (groupleader.track.tracking)"
     needs_image = True
 
     def __init__(self, params: TrackingParams = TrackingParams()):
         self.params = params
 
     def reset(self, fps: float) -> None:
-        from groupleader.tracking import PersonTracker
+        from groupleader.track.tracking import PersonTracker
 
         self.tracker = PersonTracker(params=self.params)
 
@@ -139,14 +141,14 @@ class Ours:
 
 
 class Paper:
-    name = "paper matcher (groupleader.matching)"
+    name = "paper matcher (groupleader.track.matching)"
     needs_image = False
 
     def __init__(self, params: MatchingParams = MatchingParams()):
         self.params = params
 
     def reset(self, fps: float) -> None:
-        from groupleader.matching import Matcher
+        from groupleader.track.matching import Matcher
 
         self.tracker = Matcher(params=self.params)
 
@@ -471,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--switches", action="store_true",
                     help="only print our tracker's ID switches by kind over --upscales, and each one at the default")
     args = ap.parse_args(argv)
-    from groupleader.params import AnalyzeParams
+    from groupleader.pipeline.params import AnalyzeParams
 
     if any(not kv.startswith("tracking.") for kv in args.set):
         ap.error("--set takes tracking.FIELD=VALUE only")

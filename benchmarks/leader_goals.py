@@ -36,11 +36,12 @@ from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.leader import leader_scores
 from groupleader.evaluation.manifest import read_manifest
 from groupleader.evaluation.run import LeaderTrack, read_leader
-from groupleader.evaluation.runner import run_params
-from groupleader.sources import open_source
+from groupleader.io.sources import open_source
+from groupleader.pipeline.runner import run_params
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from hog_cache import detections as hog_detections, image_hash  # noqa: E402
+from hog_cache import detections as hog_detections
+from hog_cache import image_hash
 
 ROOT = Path(__file__).resolve().parents[1]
 SYNTHETIC = ("transitory", "stationary-soft", "stationary-hard", "all-move", "cameraman", "false-positive")
@@ -72,8 +73,8 @@ class _Videos:
 
 
 def cached_detector_factory(tables: dict):
-    from groupleader.people import PeopleDetector
-    from groupleader.types import Detections
+    from groupleader.core.types import Detections
+    from groupleader.detect.people import PeopleDetector
 
     class Cached(PeopleDetector):
         def detect(self, image):
@@ -86,18 +87,18 @@ def cached_detector_factory(tables: dict):
 
 
 def run_all(videos, modes, runs: Path, cache: Path, overrides: dict | None = None) -> None:
-    import groupleader.pipeline as pipeline
-    from groupleader.params import AnalyzeParams
+    import groupleader.pipeline.video as pipeline
+    from groupleader.pipeline.params import AnalyzeParams
 
     tables = {}
-    for name, source, *_ in videos:
+    for _name, source, *_ in videos:
         folder, leaf = source.parent, source.name
         table, hashes = hog_detections(folder, leaf, cache)
         for h, f in hashes.items():
             tables[h] = table[f]
     pipeline.PeopleDetector = cached_detector_factory(tables)
     for mode in modes:
-        for name, source, gt, roles, start, end, spec in videos:
+        for name, source, _gt, _roles, start, end, spec in videos:
             params = (run_params(spec, roles_mode=mode) if spec is not None
                       else AnalyzeParams().with_overrides({"roles.mode": mode}))
             params = params.with_overrides(overrides or {})
@@ -108,7 +109,7 @@ def run_all(videos, modes, runs: Path, cache: Path, overrides: dict | None = Non
 
 def dlib_track(source: Path, first_frame: int, box: np.ndarray, start: int, end: int | None) -> LeaderTrack:
     """dlib's correlation_tracker from ``box`` on ``first_frame`` to the end: a LeaderTrack."""
-    import dlib  # noqa: PLC0415  (bench extra only)
+    import dlib
 
     tracker, rows = None, []
     for frame in open_source(source, start=max(start, first_frame), end=end):
@@ -168,7 +169,7 @@ def longest_rest(track: LeaderTrack, by_frame: dict[int, list]) -> tuple[int, in
 def score(videos, modes, runs: Path, *, with_dlib: bool) -> list[dict]:
     out = []
     for mode in modes:
-        for name, source, gt_path, roles, start, end, spec in videos:
+        for name, source, gt_path, roles, start, end, _spec in videos:
             gt = read_ground_truth(gt_path, roles=roles)
             if end is not None:
                 gt = gt.on_frames(gt.frames[gt.frames <= end])

@@ -35,17 +35,18 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from groupleader.dsst import DSSTTracker
+from groupleader.core.types import LEADER
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.manifest import read_manifest
 from groupleader.evaluation.run import read_leader
-from groupleader.params import AnalyzeParams, DSSTParams
-from groupleader.sources import open_source
+from groupleader.io.sources import open_source
+from groupleader.pipeline.params import AnalyzeParams
 from groupleader.synth.figure import FigureStyle, Pose, draw_labels, paste, patch_box
-from groupleader.types import LEADER
+from groupleader.track.dsst import DSSTTracker
+from groupleader.track.params import DSSTParams
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from leader_goals import ROOT, _iou  # noqa: E402
+from leader_goals import ROOT, _iou
 
 
 def iou(a, b) -> float:
@@ -62,7 +63,7 @@ def boxed(c, size) -> tuple:
 
 def run_both(images: list, box, params: DSSTParams) -> tuple[list, list]:
     """Boxes of ours and of dlib on every image, both started on ``box`` in the first."""
-    import dlib  # noqa: PLC0415  (bench extra only)
+    import dlib
 
     ours = DSSTTracker(params=params)
     ours.init(images[0], box)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from mcap.reader import SeekingReader
 
-from groupleader.mcap_read import _indexed_in_log_time_order, image_topics
+from groupleader.io.mcap_read import _indexed_in_log_time_order, image_topics
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT.parent / "shared" / "datasets" / "pets09-s3mf1-mcap" / "pets09_s3mf1_compressed.mcap"

@@ -26,9 +26,9 @@ DEFAULT_VIDEO = ROOT.parent / "shared" / "datasets" / "tud-stadtmitte" / "TUD-St
 CHILD = r"""
 import json, resource, sys, time
 from pathlib import Path
-from groupleader.params import AnalyzeParams
-from groupleader.pipeline import analyze
-from groupleader.sources import open_source
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.pipeline.video import analyze
+from groupleader.io.sources import open_source
 mode, video, out, overrides = sys.argv[1], sys.argv[2], sys.argv[3], json.loads(sys.argv[4])
 began = time.perf_counter()
 if mode == "decode":

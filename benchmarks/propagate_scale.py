@@ -14,11 +14,10 @@ import argparse
 
 import numpy as np
 
-from groupleader.params import FAST, AnalyzeParams
-from groupleader.pipeline import run
-from groupleader.sources import open_source
-
 from benchmarks.resolution import VIDEO
+from groupleader.io.sources import open_source
+from groupleader.pipeline.params import FAST, AnalyzeParams
+from groupleader.pipeline.video import run
 
 
 def main() -> None:

@@ -31,10 +31,10 @@ def boxes_by_frame(run: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
 
 def rebuild(frames: list, first: int, hog: dict, k: int, mode: str, params) -> list:
     """Detections for every frame when only every k-th frame (from the first) has HOG boxes:
-    the pipeline's own detection strategy (``groupleader.detect_strategy``), with HOG replaced by
+    the pipeline's own detection strategy (``groupleader.detect.strategy``), with HOG replaced by
     the every-frame run's boxes of that frame."""
-    from groupleader.detect_strategy import Interpolate, Propagate
-    from groupleader.types import Detections
+    from groupleader.core.types import Detections
+    from groupleader.detect.strategy import Interpolate, Propagate
 
     def key_dets(frame, box) -> Detections:
         xywh, scores = hog.get(frame.index, (np.zeros((0, 4)), np.zeros(0)))
@@ -53,7 +53,7 @@ def rebuild(frames: list, first: int, hog: dict, k: int, mode: str, params) -> l
 
 def score(dets: list, first: int, gt, k: int) -> dict[int, list[int]]:
     """offset -> [matched, gt boxes, predicted boxes]."""
-    from groupleader.evaluation.matching import associate
+    from groupleader.core.boxes import associate
 
     table: dict[int, list[int]] = {}
     for i, d in enumerate(dets):
@@ -69,10 +69,10 @@ def score(dets: list, first: int, gt, k: int) -> dict[int, list[int]]:
 
 
 def main() -> None:
+    from groupleader.detect.params import PipelineParams
     from groupleader.evaluation.gt import read_ground_truth
     from groupleader.evaluation.manifest import read_manifest
-    from groupleader.params import PipelineParams
-    from groupleader.sources import open_source
+    from groupleader.io.sources import open_source
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--manifest", type=Path, default=ROOT / "datasets" / "real.toml")

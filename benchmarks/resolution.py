@@ -17,9 +17,9 @@ from pathlib import Path
 
 import cv2
 
-from groupleader.params import FAST, AnalyzeParams
-from groupleader.pipeline import run
-from groupleader.types import Frame
+from groupleader.core.types import Frame
+from groupleader.pipeline.params import FAST, AnalyzeParams
+from groupleader.pipeline.video import run
 
 ROOT = Path(__file__).resolve().parents[1]
 VIDEO = ROOT.parent / "shared" / "datasets" / "tud-stadtmitte" / "TUD-Stadtmitte.mp4"

@@ -4,7 +4,7 @@ HOG dominates the time of ``analyze``, and the role logics only see its output, 
 runs the detector once per video and caches, per frame, what the pipeline hands the matcher and
 the role logic: the HOG boxes and scores, each box's changed-pixel share (``box_motion``) and the
 motion box (4.1). Replaying a cache runs matching, the activeness filter and a role logic exactly
-as ``groupleader.pipeline.run`` does with its default schedule (HOG on every frame), so a replay
+as ``groupleader.pipeline.video.run`` does with its default schedule (HOG on every frame), so a replay
 gives the same roles as ``groupleader analyze --roles MODE`` with the cached detector settings.
 
 Usage (tables are printed; ``--readme`` also rewrites the section "Role logics compared")::
@@ -34,8 +34,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from groupleader.evaluation.manifest import VideoSpec, read_manifest  # noqa: E402
-from groupleader.params import HOGParams, MatchingParams, MotionParams, RoleParams, to_dict  # noqa: E402
+from groupleader.core.params import to_dict
+from groupleader.detect.params import HOGParams, MotionParams
+from groupleader.evaluation.manifest import VideoSpec, read_manifest
+from groupleader.roles.params import RoleParams
+from groupleader.track.params import MatchingParams
 
 SCENARIOS = ("transitory", "stationary-soft", "stationary-hard", "all-move", "cameraman", "false-positive")
 MODES = ("paper", "exponential", "ours")
@@ -58,9 +61,9 @@ def detect_video(source: Path, *, hog: HOGParams = HOGParams(), motion: MotionPa
     Returns arrays: ``frames`` (F,), ``counts`` (F,) boxes per frame, ``xywh`` (B, 4), ``scores``
     (B,), ``motion`` (B,) changed-pixel share of each box, ``motion_box`` (F, 4) (-1 row = none).
     """
-    from groupleader.motion import MotionDetector, box_motion
-    from groupleader.people import PeopleDetector
-    from groupleader.sources import open_source
+    from groupleader.detect.motion import MotionDetector, box_motion
+    from groupleader.detect.people import PeopleDetector
+    from groupleader.io.sources import open_source
 
     md, people = MotionDetector(params=motion), PeopleDetector(params=hog)
     frames, counts, boxes, scores, shares, mboxes = [], [], [], [], [], []
@@ -109,7 +112,7 @@ def cached(name: str, source: Path, cache: Path, *, start: int = 1, end: int | N
 
 def cached_frames(det: dict[str, np.ndarray]):
     """(frame index, HOG Detections with their motion shares, motion box or None) of a cache, in order."""
-    from groupleader.types import Detections, MotionBox
+    from groupleader.core.types import Detections, MotionBox
 
     offsets = np.concatenate([[0], np.cumsum(det["counts"])])
     for k, index in enumerate(det["frames"].tolist()):
@@ -123,12 +126,12 @@ def replay(det: dict[str, np.ndarray], roles: RoleParams, *, matching: MatchingP
     """Person tracking, activeness filter and role logic over a cache, as ``pipeline.run`` does.
 
     Returns :class:`groupleader.evaluation.run.Predictions` (frame-sorted)."""
+    from groupleader.core.types import Detections
     from groupleader.evaluation.run import Predictions, scored_role
-    from groupleader.params import TrackingParams
-    from groupleader.pipeline import make_role_logic
+    from groupleader.pipeline.video import make_role_logic
     from groupleader.roles.common import ActivenessFilter
-    from groupleader.tracking import make_tracker
-    from groupleader.types import Detections
+    from groupleader.track.params import TrackingParams
+    from groupleader.track.tracking import make_tracker
 
     # The person tracker analyze picks for this role logic (matching.kind); the cache holds no
     # frames, so the Kalman tracker runs without its appearance re-identification here.
@@ -203,7 +206,7 @@ def evaluate_video(video: Video, cache: Path, roles: RoleParams):
     """Replay ``video`` with ``roles`` (the video's state applied) and score it (Table 2 row)."""
     from groupleader.evaluation.gt import read_ground_truth
     from groupleader.evaluation.metrics import evaluate
-    from groupleader.params import EvalParams
+    from groupleader.evaluation.params import EvalParams
 
     det = cached(video.name.replace(" ", "_"), video.source, cache, start=video.start, end=video.end)
     if video.state is not None:
@@ -215,8 +218,8 @@ def evaluate_video(video: Video, cache: Path, roles: RoleParams):
     ev = evaluate(replay(det, roles), gt, params=EvalParams(sampling_rate=video.sampling_rate), name=video.name)
     # No run folder: the tables still say what produced them (the defaults of every stage but the
     # role logic's, which is ``roles``), so a mode is never scored as "unknown".
-    from groupleader.params import AnalyzeParams
-    from groupleader.provenance import RunProvenance, params_hash
+    from groupleader.io.provenance import RunProvenance, params_hash
+    from groupleader.pipeline.params import AnalyzeParams
 
     stated = RunProvenance(mode=roles.mode, params_hash=params_hash(dataclasses.replace(AnalyzeParams(), roles=roles)),
                            checked=True)
@@ -249,7 +252,7 @@ def main(argv=None) -> int:
     ap.add_argument("--real", action="store_true", help="also the hand-labelled real sequences (datasets/real.toml)")
     ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     ap.add_argument("--jobs", type=int, default=2, help="processes filling the detector cache")
-    ap.add_argument("--readme", type=Path, help="rewrite the section '%s' of this file" % SECTION[3:])
+    ap.add_argument("--readme", type=Path, help=f"rewrite the section '{SECTION[3:]}' of this file")
     args = ap.parse_args(argv)
 
     from groupleader.evaluation.report import render_markdown, render_text

@@ -56,8 +56,8 @@ def machine() -> str:
 
 
 def run_variant(manifest, name: str, overrides: dict[str, str], runs: Path, *, sampling_rate: int, reuse: bool):
-    from groupleader.evaluation.runner import can_reuse, evaluate_video, overrides_for, build_params
-    from groupleader.pipeline import analyze
+    from groupleader.pipeline.runner import build_params, can_reuse, evaluate_video, overrides_for
+    from groupleader.pipeline.video import analyze
 
     evals, frames, seconds = [], 0, 0.0
     timing_file = runs / name / "timing.json"

@@ -9,7 +9,7 @@ pooled over all boxes). The summary gives, per role logic and sequence, mean, mi
 spread (max - min) over the sweep.
 
 HOG dominates the cost and does not depend on the role logic, so the detector is replaced (the
-documented hook: ``groupleader.pipeline.PeopleDetector`` is swapped for
+documented hook: ``groupleader.pipeline.video.PeopleDetector`` is swapped for
 :class:`CachedPeopleDetector` while the benchmark runs) by one that looks each frame up by the
 SHA-1 of its pixels in a cache per (sequence, HOG parameters) under ``--cache``. ``--fast``
 calls the detector on a subset of the frames of the every-frame run, so it reuses the same
@@ -30,7 +30,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import hashlib
 import json
 import pickle
@@ -47,9 +46,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from groupleader.params import FAST, HOGParams, to_dict  # noqa: E402
-from groupleader.people import PeopleDetector  # noqa: E402
-from groupleader.types import Detections  # noqa: E402
+from groupleader.core.params import to_dict
+from groupleader.core.types import Detections
+from groupleader.detect.params import HOGParams
+from groupleader.detect.people import PeopleDetector
+from groupleader.pipeline.params import FAST
 
 MODES = ("paper", "exponential", "ours")
 UPSCALES = (1.48, 1.49, 1.50, 1.51, 1.52)
@@ -105,7 +106,7 @@ class CachedPeopleDetector(PeopleDetector):
 def detector_cache(path: Path | None):
     """Swap the pipeline's people detector for the cached one, backed by ``path`` (a pickle;
     None: in memory only). Saved atomically on exit when new frames were detected."""
-    import groupleader.pipeline as pipeline
+    import groupleader.pipeline.video as pipeline
 
     store: dict = {}
     if path is not None and path.is_file():
@@ -143,7 +144,7 @@ def run_job(job: dict) -> list[dict]:
 
     Returns one record per run: mode, speed, upscale, sequence, accuracy and Table 2 counts."""
     from groupleader.evaluation.manifest import read_manifest
-    from groupleader.evaluation.runner import build_params, ensure_run, evaluate_video, overrides_for
+    from groupleader.pipeline.runner import build_params, ensure_run, evaluate_video, overrides_for
 
     manifest = read_manifest(job["manifest"])
     video = next(v for v in manifest.videos if v.name == job["sequence"])
@@ -271,12 +272,12 @@ def main(argv: list[str] | None = None) -> int:
     from groupleader.evaluation.manifest import read_manifest
 
     extra = parse_set(args.set)
-    from groupleader.params import AnalyzeParams
+    from groupleader.pipeline.params import AnalyzeParams
 
     try:
         AnalyzeParams().with_overrides(extra)
     except (KeyError, ValueError, TypeError) as exc:
-        raise SystemExit(f"error: --set: {str(exc).strip(chr(34))}")
+        raise SystemExit(f"error: --set: {str(exc).strip(chr(34))}") from None
     manifest = read_manifest(args.manifest)
     names = [v.name for v in manifest.videos]
     sequences = args.sequences or names

@@ -33,7 +33,7 @@ EVERY_FRAME = {"pipeline.detect_every": 1, "pipeline.hog_threads": 0, "pipeline.
 
 
 def decode_only(path: Path, end: int | None) -> tuple[int, float]:
-    from groupleader.sources import open_source
+    from groupleader.io.sources import open_source
 
     began, n = time.perf_counter(), 0
     for _ in open_source(path, end=end):
@@ -43,11 +43,11 @@ def decode_only(path: Path, end: int | None) -> tuple[int, float]:
 
 def timed_stages(path: Path, params, end: int | None) -> tuple[int, dict[str, float]]:
     """Seconds per stage over one pass; ``tracker`` is the leader tracker minus its heading."""
-    import groupleader.heading as heading_module
-    from groupleader.outputs import RunWriter
-    from groupleader.pipeline import run
-    from groupleader.render import VideoRenderer
-    from groupleader.sources import open_source
+    import groupleader.track.heading as heading_module
+    from groupleader.io.outputs import RunWriter
+    from groupleader.io.sources import open_source
+    from groupleader.pipeline.video import run
+    from groupleader.render.annotate import VideoRenderer
 
     totals: dict[str, float] = {}
     original = heading_module.HeadingEstimator.update
@@ -88,7 +88,7 @@ def timed_stages(path: Path, params, end: int | None) -> tuple[int, dict[str, fl
 def end_to_end(path: Path, params, end: int | None) -> tuple[int, float]:
     import json
 
-    from groupleader.pipeline import analyze
+    from groupleader.pipeline.video import analyze
 
     with tempfile.TemporaryDirectory() as tmp:
         began = time.perf_counter()
@@ -99,7 +99,7 @@ def end_to_end(path: Path, params, end: int | None) -> tuple[int, float]:
 
 def main() -> None:
     from benchmarks.speed import machine
-    from groupleader.params import AnalyzeParams
+    from groupleader.pipeline.params import AnalyzeParams
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, help="Only the first N frames of each sequence.")

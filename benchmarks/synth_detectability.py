@@ -5,7 +5,7 @@ when a detection matches it one-to-one at IoU >= 0.5. Detections are
 ``cv2.HOGDescriptor.detectMultiScale(img, winStride=(8,8), padding=(8,8), scale=1.05)`` with
 OpenCV's default groupRectangles grouping, nothing else. Raw HOG windows include the 16 px
 margin of the 64x128 training window, so they are also scored shrunk about their centre to
-``HOGParams.box_fraction`` (what ``groupleader.people`` reports) before comparing with the tight
+``HOGParams.box_fraction`` (what ``groupleader.detect.people`` reports) before comparing with the tight
 GT boxes. Static posters count like people (a detection of one is the false positive the
 scenario is about).
 
@@ -30,9 +30,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from groupleader.params import HOGParams  # noqa: E402
-from groupleader.synth.render import iter_scenario_frames  # noqa: E402
-from groupleader.synth.scenarios import SCENARIOS  # noqa: E402
+from groupleader.detect.params import HOGParams
+from groupleader.synth.render import iter_scenario_frames
+from groupleader.synth.scenarios import SCENARIOS
 
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Leader tracker benchmark: our DSST (groupleader.dsst) against dlib's correlation_tracker.
+"""Leader tracker benchmark: our DSST (groupleader.track.dsst) against dlib's correlation_tracker.
 
 For every ground-truth track of at least ``--min-length`` consecutive frames in the shared real
 sequences, both trackers start on the track's first box and follow it to its end, side by side in
@@ -33,16 +33,17 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from groupleader.dsst import DSSTTracker
-from groupleader.leader import TrackCheck
-from groupleader.matching import Matcher
-from groupleader.motion import MotionDetector, box_motion
-from groupleader.params import AnalyzeParams, DSSTParams, LeaderCheckParams
-from groupleader.sources import open_source
-from groupleader.types import Detections
+from groupleader.core.types import Detections
+from groupleader.detect.motion import MotionDetector, box_motion
+from groupleader.io.sources import open_source
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.track.dsst import DSSTTracker
+from groupleader.track.leader import TrackCheck
+from groupleader.track.matching import Matcher
+from groupleader.track.params import DSSTParams, LeaderCheckParams
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from hog_cache import detections as hog_detections  # noqa: E402
+from hog_cache import detections as hog_detections
 
 SEQUENCES = {
     "pets09-s3mf1": "img",
@@ -111,7 +112,7 @@ def evidence(folder: Path, source: str, cache: Path, run: Path | None = None):
     here. Returns ({frame: (xywh (N, 4), ids (N,))}, {frame: packed mask}, mask shape)."""
     people = {}
     if run is not None:
-        from groupleader.evaluation.run import read_detections  # noqa: PLC0415
+        from groupleader.evaluation.run import read_detections
 
         dets = read_detections(run)
         for f in np.unique(dets.frame):
@@ -138,7 +139,7 @@ def evidence(folder: Path, source: str, cache: Path, run: Path | None = None):
 def run_sequence(folder: Path, source: str, *, min_length: int, params: DSSTParams, use_dlib: bool,
                  check: LeaderCheckParams = LeaderCheckParams(), cache: Path = Path("/tmp/lead/hog"),
                  run: Path | None = None):
-    import dlib  # noqa: PLC0415  (bench extra only)
+    import dlib
 
     runs = gt_runs(folder / "gt" / "gt.txt", count_frames(folder, source), min_length)
     people, masks, shape = evidence(folder, source, cache, run)
@@ -209,9 +210,9 @@ def run_sequence(folder: Path, source: str, *, min_length: int, params: DSSTPara
 
 def evidence_from_person_tracker(run: Path) -> bool:
     """Did the run folder's track ids come from the Kalman person tracker (its params.json)?"""
-    import json  # noqa: PLC0415
+    import json
 
-    from groupleader.tracking import tracker_kind  # noqa: PLC0415
+    from groupleader.track.tracking import tracker_kind
 
     params = AnalyzeParams.from_dict(json.loads((run / "params.json").read_text())["params"])
     return tracker_kind(params.matching, params.roles.mode) == "kalman"
@@ -308,7 +309,7 @@ def table(name: str, n_tracks: int, m: dict[str, dict]) -> str:
     o, d = m["ours"], m.get("dlib")
     lines = [f"**{name}** ({n_tracks} tracks, {o['n']} tracked frames)", "",
              "| tracker | success AUC | precision@20px | mean IoU | updates/s |", "|---|---|---|---|---|"]
-    lines.append(f"| ours (groupleader.dsst) | {o['auc']:.3f} | {o['p20']:.3f} | {o['miou']:.3f} | {o['ups']:.0f} |")
+    lines.append(f"| ours (groupleader.track.dsst) | {o['auc']:.3f} | {o['p20']:.3f} | {o['miou']:.3f} | {o['ups']:.0f} |")
     if d and d["n"]:
         lines.append(f"| dlib correlation_tracker | {d['auc']:.3f} | {d['p20']:.3f} | {d['miou']:.3f} | {d['ups']:.0f} |")
         lines.append(f"| ours / dlib | {o['auc'] / d['auc']:.2f} | {o['p20'] / d['p20']:.2f} | "
@@ -356,7 +357,7 @@ def main(argv=None) -> int:
         check_overrides[f"leader.{key}"] = value
     check = AnalyzeParams().with_overrides(check_overrides).leader  # the CLI's coercion ("none": off)
     if args.replay:
-        import pickle  # noqa: PLC0415
+        import pickle
 
         dumped = pickle.loads(Path(args.replay).read_bytes())
         pooled = defaultdict(list)
@@ -399,7 +400,7 @@ def main(argv=None) -> int:
     detect_parts.append(detector_table("overall", detector_scores(pooled["ours"], params.psr_threshold)))
     print(parts[-1], detect_parts[-1], sep="\n")
     if args.dump:
-        import pickle  # noqa: PLC0415
+        import pickle
 
         Path(args.dump).write_bytes(pickle.dumps(dumped))
     if args.readme:

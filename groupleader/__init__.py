@@ -1,3 +1,3 @@
 """groupleader: group-leader detection, role categorisation and leader tracking for HRI video."""
 
-__version__ = "0.1.0"
+from groupleader.core.version import __version__  # noqa: F401  (the package version, as groupleader.__version__)

@@ -1,3 +1,3 @@
-from groupleader.cli import main
+from groupleader.cli.main import main
 
 main()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from click.testing import CliRunner
 
-from groupleader.cli import cli
+from groupleader.cli.main import cli
 
 
 def invoke(*args):

@@ -17,8 +17,8 @@ import cv2
 import numpy as np
 import pytest
 
+from groupleader.core.types import FINAL_ROLES, LEADER
 from groupleader.evaluation.gt import read_mot, read_roles
-from groupleader.types import FINAL_ROLES, LEADER
 
 ROOT = Path(__file__).resolve().parents[1]
 ANN = ROOT / "annotations"

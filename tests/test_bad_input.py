@@ -15,9 +15,9 @@ import cv2
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from clitools import invoke, one_line
-from groupleader.cli import cli
+
+from groupleader.cli.main import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -13,8 +13,8 @@ import cv2
 import pytest
 from click.testing import CliRunner
 
-from groupleader.batch import run_batch
-from groupleader.cli import cli
+from groupleader.cli.main import cli
+from groupleader.pipeline.batch import run_batch
 
 TABLES = ("detections.csv", "motion.csv", "leader.csv", "params.json")
 FRAMES = 5

@@ -23,10 +23,10 @@ import cv2
 import numpy as np
 import pytest
 
-import groupleader.people
-from groupleader.params import AnalyzeParams
-from groupleader.pipeline import analyze
-from groupleader.pyramid import LevelDetector
+import groupleader.detect.people
+from groupleader.detect.pyramid import LevelDetector
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.pipeline.video import analyze
 
 FRAMES = 16
 COMMON = {"hog.scale": 1.1, "hog.max_width": 480, "hog.auto_levels": True, "hog.auto_frames": 2,
@@ -83,7 +83,7 @@ def test_busy_many_threads_equals_quiet_single_thread(clip, tmp_path, monkeypatc
             super().__init__(*args, **{**kwargs, "threads": 1})
 
     with monkeypatch.context() as m:
-        m.setattr(groupleader.people, "LevelDetector", OneThreadLevels)
+        m.setattr(groupleader.detect.people, "LevelDetector", OneThreadLevels)
         quiet = _run(clip, tmp_path / "quiet", overrides, opencv_threads=1, hog_threads=0)
     helpers = _spinners(2)
     try:
@@ -109,7 +109,7 @@ def test_hog_windows_do_not_depend_on_the_thread_count(clip):
     """The premise of the above at the detector's level: the pyramid scored level by level on 1, 2
     and 8 threads gives the boxes and weights of a one-thread ``detectMultiScale`` bit for bit;
     only their order may change. (``detectMultiScale`` itself on several threads may pair a box
-    with another window's weight; see groupleader.people.)"""
+    with another window's weight; see groupleader.detect.people.)"""
     hog = cv2.HOGDescriptor()
     hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
     images = [cv2.imread(str(p)) for p in sorted(clip.iterdir())[::8]]

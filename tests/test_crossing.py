@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from groupleader.detect_strategy import Interpolate
-from groupleader.params import PipelineParams
-from groupleader.propagate import SegmentInterpolator, chain_pairs, crossing
-from groupleader.types import Detections, Frame
+from groupleader.core.types import Detections, Frame
+from groupleader.detect.params import PipelineParams
+from groupleader.detect.propagate import SegmentInterpolator, chain_pairs, crossing
+from groupleader.detect.strategy import Interpolate
 
 A, B = [100.0, 50.0, 40.0, 100.0], [130.0, 50.0, 40.0, 100.0]
 M = [118.0, 50.0, 44.0, 100.0]

@@ -1,5 +1,5 @@
 """Every per-frame detection strategy gives the tables main's code gave before the strategies were
-moved behind ``groupleader.detect_strategy`` (byte-identical), on a short synthetic clip.
+moved behind ``groupleader.detect.strategy`` (byte-identical), on a short synthetic clip.
 
 The hashes below were written by the pipeline of commit 8594594 (before the move) with the
 ``paper`` role logic. A deliberate change to a stage changes them: regenerate with
@@ -14,8 +14,8 @@ import os
 import cv2
 import pytest
 
-from groupleader.params import AnalyzeParams
-from groupleader.pipeline import analyze
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.pipeline.video import analyze
 
 SETS = {"hog.scale": 1.1, "roles.mode": "paper", "roles.state": "transitory"}
 TABLES = ("detections", "motion", "leader", "frames", "groups")
@@ -104,8 +104,8 @@ def test_opencv_threads_are_restored_after_the_run(tmp_path, clip):
     seen = []
     params = AnalyzeParams().with_overrides({**SETS, "pipeline.opencv_threads": 1, "pipeline.detect_every": 4,
                                              "pipeline.propagate": "interpolate"})
-    from groupleader.pipeline import run
-    from groupleader.sources import open_source
+    from groupleader.io.sources import open_source
+    from groupleader.pipeline.video import run
 
     try:
         for _ in run(iter(open_source(clip)), params):
@@ -120,7 +120,7 @@ def test_opencv_threads_are_restored_after_the_run(tmp_path, clip):
 def test_opencv_threads_cap_the_detector_built_for_the_run(monkeypatch, clip):
     # The HOG pyramid sizes its own thread pool from OpenCV's count when it is built, so the cap
     # must be in place by then, not only once frames flow.
-    import groupleader.pipeline as pipeline
+    import groupleader.pipeline.video as pipeline
 
     sized = []
 
@@ -133,7 +133,7 @@ def test_opencv_threads_cap_the_detector_built_for_the_run(monkeypatch, clip):
     original = cv2.getNumThreads()
     cv2.setNumThreads(3)
     params = AnalyzeParams().with_overrides({**SETS, "pipeline.opencv_threads": 1})
-    from groupleader.sources import open_source
+    from groupleader.io.sources import open_source
 
     try:
         for _ in pipeline.run(iter(open_source(clip)), params):

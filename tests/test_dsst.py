@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.dsst import DSSTTracker, cell_features, psr
-from groupleader.params import DSSTParams
+from groupleader.track.dsst import DSSTTracker, cell_features, psr
+from groupleader.track.params import DSSTParams
 
 BACKGROUND = 100  # flat grey: only the target carries texture
 

@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from groupleader.cli import cli
+from groupleader.cli.main import cli
 
 FRAMES = 60
 

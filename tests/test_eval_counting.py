@@ -5,9 +5,10 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from groupleader.core.boxes import associate
 from groupleader.evaluation.counting import accuracy, cell_of, confusion, paper_counts, role_scores
 from groupleader.evaluation.gt import GroundTruth, sample_frames
-from groupleader.evaluation.matching import associate, iou_matrix, pair_video
+from groupleader.evaluation.matching import iou_matrix, pair_video
 from groupleader.evaluation.metrics import VideoEvaluation, evaluate
 from groupleader.evaluation.report import ACTUAL, GENERAL, table2
 from groupleader.evaluation.run import Predictions, scored_role

@@ -7,10 +7,19 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from groupleader.outputs import seal_run
-from groupleader.evaluation.groups import (RunGroups, cut, gmitre_counts, group_match_counts, majority_partition,
-                                           pairwise_counts, read_true_groups, score_groups, stated_note)
-from groupleader.errors import InputError
+from groupleader.core.errors import InputError
+from groupleader.evaluation.groups import (
+    RunGroups,
+    cut,
+    gmitre_counts,
+    group_match_counts,
+    majority_partition,
+    pairwise_counts,
+    read_true_groups,
+    score_groups,
+    stated_note,
+)
+from groupleader.io.outputs import seal_run
 
 
 def P(*groups):
@@ -129,7 +138,7 @@ def test_read_groups_merges_overlaps_and_csv(tmp_path):
 def test_evaluate_cli_groups_roles_maps_tracks_to_gt(tmp_path):
     from click.testing import CliRunner
 
-    from groupleader.cli import cli
+    from groupleader.cli.main import cli
 
     run = tmp_path / "run"
     run.mkdir()
@@ -160,7 +169,7 @@ def test_evaluate_cli_groups_roles_maps_tracks_to_gt(tmp_path):
 def test_evaluate_groups_alone_scores_only_whole_runs_of_the_logic_asked_for(tmp_path):
     from click.testing import CliRunner
 
-    from groupleader.cli import cli
+    from groupleader.cli.main import cli
 
     run = tmp_path / "run"
     run.mkdir()

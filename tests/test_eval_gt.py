@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from groupleader.errors import InputError
+from groupleader.core.errors import InputError
 from groupleader.evaluation.gt import detect_format, read_ground_truth, read_roles
-from groupleader.evaluation.run import read_detections, read_leader, read_params
+from groupleader.evaluation.run import read_detections, read_leader
+from groupleader.io.provenance import read_params
 
 
 def write(path, text):

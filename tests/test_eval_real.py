@@ -5,8 +5,8 @@ import pytest
 
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.metrics import evaluate
+from groupleader.evaluation.params import EvalParams
 from groupleader.evaluation.run import Predictions
-from groupleader.params import EvalParams
 
 
 @pytest.fixture

@@ -9,14 +9,14 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from groupleader.cli import cli
-from groupleader.errors import InputError
-from groupleader.evaluation import runner
+from groupleader.cli.main import cli
+from groupleader.core.errors import InputError
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.leader import leader_scores
 from groupleader.evaluation.manifest import read_manifest
 from groupleader.evaluation.metrics import evaluate_run
 from groupleader.evaluation.report import all_tables, render, table2
+from groupleader.pipeline import runner
 
 GT = ("frame,id,x,y,w,h,role,heading_dx,heading_dy\n"
       "1,1,0,0,50,100,leader,1,0\n1,2,100,0,50,100,member,,\n1,3,300,0,50,100,non-member,,\n"
@@ -36,7 +36,7 @@ LEADER = ("frame,x,y,w,h,psr,lost,heading_dx,heading_dy,magnitude\n"
 
 def make_run(path, detections=DETECTIONS, leader=LEADER, params=None, seal=True):
     """A run folder by hand; ``seal``: its params.json records the tables' hashes, as analyze's does."""
-    from groupleader.outputs import seal_run
+    from groupleader.io.outputs import seal_run
 
     path.mkdir(parents=True, exist_ok=True)
     (path / "detections.csv").write_text(detections)
@@ -216,7 +216,7 @@ def test_manifest_parsing_and_errors(tmp_path):
 
 
 def test_manifest_runs_analyze_once_then_reuses(tmp_path, monkeypatch):
-    from groupleader.params import to_dict
+    from groupleader.core.params import to_dict
 
     (tmp_path / "gt.csv").write_text(GT)
     (tmp_path / "m.toml").write_text(MANIFEST)
@@ -262,7 +262,8 @@ def test_manifest_bad_override_is_input_error(tmp_path, monkeypatch):
 
 
 def test_reuse_needs_same_params_and_a_complete_run(tmp_path):
-    from groupleader.params import AnalyzeParams, to_dict
+    from groupleader.core.params import to_dict
+    from groupleader.pipeline.params import AnalyzeParams
 
     params = AnalyzeParams().with_overrides({"hog.upscale": 2.0})
     run = make_run(tmp_path / "r", params={"source": "s", "params": to_dict(params)})

@@ -10,14 +10,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
 from clitools import invoke, one_line
-from groupleader.errors import InputError
+
+from groupleader.core.errors import InputError
+from groupleader.core.params import to_dict
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.metrics import evaluate_run
-from groupleader.outputs import seal_run
-from groupleader.params import AnalyzeParams, EvalParams, to_dict
-from groupleader.provenance import check_run
+from groupleader.evaluation.params import EvalParams
+from groupleader.io.outputs import seal_run
+from groupleader.io.provenance import check_run
+from groupleader.pipeline.params import AnalyzeParams
 
 GT = "frame,id,x,y,w,h,role\n" + "".join(
     f"{f},{i},{100 * i},10,50,100,{'leader' if i == 1 else 'member'}\n" for f in range(1, 7) for i in (1, 2))
@@ -61,7 +63,7 @@ def test_an_image_that_does_not_decode_says_where_the_frames_before_it_went(tmp_
 
 
 def test_ctrl_c_says_how_many_frames_were_kept_and_where(tmp_path, monkeypatch):
-    import groupleader.sources as sources
+    import groupleader.io.sources as sources
 
     folder = _images(tmp_path / "img", 6)
     real = sources._read_image
@@ -146,8 +148,8 @@ def test_an_edited_groups_csv_fails_the_run_check(tmp_path):
 
 
 def test_drawn_frames_name_the_role_logic_and_parameters_behind_them():
-    from groupleader.render import Canvas, LAYERS, draw, legend_rect, run_caption
-    from groupleader.types import Detections, Frame, FrameResult
+    from groupleader.core.types import Detections, Frame, FrameResult
+    from groupleader.render.annotate import LAYERS, Canvas, draw, legend_rect, run_caption
 
     assert run_caption("ours", "d0c08f3f") == "role logic ours | parameters d0c08f3f"
     assert run_caption(None, "d0c08f3f") == "parameters d0c08f3f" and run_caption(None, None) is None

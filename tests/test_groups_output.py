@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from groupleader.group_shapes import group_colour, group_outlines
-from groupleader.outputs import RunWriter
-from groupleader.render import draw
-from groupleader.types import Detections, Frame, FrameResult
+from groupleader.core.types import Detections, Frame, FrameResult
+from groupleader.io.outputs import RunWriter
+from groupleader.render.annotate import draw
+from groupleader.render.group_shapes import group_colour, group_outlines
 
 
 def _result(group_ids):
@@ -38,7 +38,7 @@ def test_outline_hull_and_colour_in_frame():
 
 
 def test_mcap_annotations_have_one_outline_per_group(tmp_path):
-    from groupleader.mcap_write import McapResultWriter
+    from groupleader.io.mcap_write import McapResultWriter
 
     with McapResultWriter(tmp_path / "a.mcap", write_images=False) as writer:
         none = len(writer.annotations(_result([-1, -1, -1])).points)
@@ -47,8 +47,14 @@ def test_mcap_annotations_have_one_outline_per_group(tmp_path):
 
 
 def test_group_colours_are_none_of_the_other_marks():
-    from groupleader.group_shapes import GROUP_PALETTE
-    from groupleader.render import HISTORY_COLOUR, MOTION_COLOUR, ROLE_COLOURS, TRACKER_COLOUR, UNDECIDED_COLOUR
+    from groupleader.render.annotate import (
+        HISTORY_COLOUR,
+        MOTION_COLOUR,
+        ROLE_COLOURS,
+        TRACKER_COLOUR,
+        UNDECIDED_COLOUR,
+    )
+    from groupleader.render.group_shapes import GROUP_PALETTE
 
     others = [*ROLE_COLOURS.values(), UNDECIDED_COLOUR, MOTION_COLOUR, HISTORY_COLOUR, TRACKER_COLOUR]
     for colour in GROUP_PALETTE:

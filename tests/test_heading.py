@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.heading import HeadingEstimator
-from groupleader.params import HeadingParams
+from groupleader.track.heading import HeadingEstimator
+from groupleader.track.params import HeadingParams
 
 W, H = 40, 100  # person-shaped box
 

@@ -9,12 +9,13 @@ from pathlib import Path
 
 import pytest
 
+from groupleader.core.params import to_dict
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.metrics import evaluate_run
 from groupleader.evaluation.report import all_tables, compare_table, render, table2
-from groupleader.outputs import seal_run
-from groupleader.params import AnalyzeParams, to_dict
-from groupleader.provenance import params_hash
+from groupleader.io.outputs import seal_run
+from groupleader.io.provenance import params_hash
+from groupleader.pipeline.params import AnalyzeParams
 
 GT = ("frame,id,x,y,w,h,role\n1,1,0,0,50,100,leader\n1,2,100,0,50,100,member\n1,3,300,0,50,100,non-member\n"
       "2,1,10,0,50,100,leader\n2,2,110,0,50,100,member\n")

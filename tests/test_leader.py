@@ -7,10 +7,10 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.leader import LeaderTracker, TrackCheck
-from groupleader.motion import difference_mask
-from groupleader.params import DSSTParams, LeaderCheckParams
-from groupleader.types import LEADER, MEMBER, Detections, Frame, LeaderState
+from groupleader.core.types import LEADER, MEMBER, Detections, Frame, LeaderState
+from groupleader.detect.motion import difference_mask
+from groupleader.track.leader import LeaderTracker, TrackCheck
+from groupleader.track.params import DSSTParams, LeaderCheckParams
 
 SIZE = (240, 320)
 
@@ -235,7 +235,7 @@ def test_leader_track_seen_elsewhere_is_lost():
     check = LeaderCheckParams()
     tc = TrackCheck(params=check)
     box = (100, 100, 24, 40)
-    for k in range(check.elsewhere_frames - 1):
+    for _k in range(check.elsewhere_frames - 1):
         assert tc.update(box, 20.0, boxes=np.array([[10, 10, 24, 40], [101, 100, 24, 40]]),
                          track_ids=np.array([4, 8]), leader_id=4) is None
     assert tc.update(box, 20.0, boxes=np.array([[10, 10, 24, 40]]), track_ids=np.array([4]), leader_id=4) == "elsewhere"
@@ -248,7 +248,7 @@ def test_leader_track_seen_elsewhere_is_lost():
 def test_box_mostly_outside_the_frame_is_lost():
     """The leader walks out of view and the filter's box follows him off the edge: lost once more
     than ``outside_share`` of the box is outside the frame (hand-computed shares)."""
-    from groupleader.leader import outside
+    from groupleader.track.leader import outside
 
     assert outside((0, 0, 10, 20), (100, 200)) == 0.0
     assert outside((195, 0, 10, 20), (100, 200)) == 0.5  # 5 of 10 columns past x = 200
@@ -388,7 +388,7 @@ def test_no_leader_run_writes_none_rows(tmp_path):
     every frame (source none, no box, no heading)."""
     from click.testing import CliRunner
 
-    from groupleader.cli import cli
+    from groupleader.cli.main import cli
 
     folder = tmp_path / "img"
     folder.mkdir()
@@ -404,7 +404,7 @@ def test_no_leader_run_writes_none_rows(tmp_path):
 
 
 def test_optional_check_fields_can_be_switched_off_from_the_command_line():
-    from groupleader.params import AnalyzeParams
+    from groupleader.pipeline.params import AnalyzeParams
 
     check = AnalyzeParams().with_overrides({"leader.recover_similarity": "none", "leader.jump_heights": "None"}).leader
     assert check.recover_similarity is None and check.jump_heights is None

@@ -2,9 +2,10 @@
 
 import numpy as np
 
-from groupleader.matching import Matcher, iou_matrix, match_nearest
-from groupleader.params import MatchingParams
-from groupleader.types import Detections
+from groupleader.core.boxes import iou_matrix
+from groupleader.core.types import Detections
+from groupleader.track.matching import Matcher, match_nearest
+from groupleader.track.params import MatchingParams
 
 
 def test_iou_matrix_hand_computed():

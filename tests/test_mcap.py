@@ -19,9 +19,20 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_protobuf.writer import Writer as ProtobufWriter
 from mcap_ros2.writer import Writer as Ros2Writer
 
-from groupleader.cli import cli
-from groupleader.errors import InputError
-from groupleader.mcap_io import (
+from groupleader.cli.main import cli
+from groupleader.core.errors import InputError
+from groupleader.core.types import (
+    LEADER,
+    MEMBER,
+    NON_MEMBER,
+    UNASSIGNED,
+    Detections,
+    Frame,
+    FrameResult,
+    LeaderState,
+    MotionBox,
+)
+from groupleader.io.mcap_io import (
     McapResultWriter,
     foxglove_message_class,
     image_topics,
@@ -30,9 +41,7 @@ from groupleader.mcap_io import (
     mcap_info,
     raw_to_bgr,
 )
-from groupleader.mcap_write import HEADING_COLOR, LINE_LIST, LINE_LOOP, MOTION_COLOR, ROLE_COLORS, UNDECIDED_COLOR
-from groupleader.types import LEADER, MEMBER, NON_MEMBER, UNASSIGNED, Detections, Frame, FrameResult, LeaderState, MotionBox
-
+from groupleader.io.mcap_write import HEADING_COLOR, LINE_LIST, LINE_LOOP, MOTION_COLOR, ROLE_COLORS, UNDECIDED_COLOR
 
 TIME_MSG = "builtin_interfaces/Time stamp\nstring frame_id\n"
 HEADER_DEFS = ("================================================================================\n"

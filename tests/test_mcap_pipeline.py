@@ -2,8 +2,8 @@
 
 import pytest
 
-from groupleader.params import AnalyzeParams
-from groupleader.pipeline import analyze
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.pipeline.video import analyze
 
 
 def test_mcap_and_image_folder_give_identical_tables(shared_datasets, tmp_path):

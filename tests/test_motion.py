@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from groupleader.motion import MotionDetector, difference_mask, motion_box
-from groupleader.params import MotionParams
+from groupleader.detect.motion import MotionDetector, difference_mask, motion_box
+from groupleader.detect.params import MotionParams
 
 
 def frame_with_square(x, y, size=20, shape=(120, 160)):
@@ -87,7 +87,7 @@ def test_static_scene_has_no_motion_and_erosion_removes_single_pixels():
 
 
 def test_box_motion_share_per_person_box():
-    from groupleader.motion import box_motion
+    from groupleader.detect.motion import box_motion
 
     mask = np.zeros((100, 100), np.uint8)
     mask[10:20, 10:20] = 255  # 100 changed pixels

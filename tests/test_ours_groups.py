@@ -9,10 +9,18 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from groupleader.cli import cli
-from groupleader.params import RoleParams, TracksParams
-from groupleader.roles.ours_groups import (PairLink, components, decide, front_leader, judge, judge_wide, pair_links,
-                                          velocities)
+from groupleader.cli.main import cli
+from groupleader.roles.ours_groups import (
+    PairLink,
+    components,
+    decide,
+    front_leader,
+    judge,
+    judge_wide,
+    pair_links,
+    velocities,
+)
+from groupleader.roles.params import RoleParams, TracksParams
 
 H = 170.0  # a 1.7 m person in the 100-units-per-metre boxes of obsmat input
 
@@ -151,7 +159,7 @@ def test_tracks_params_ranges():
 
 
 def test_frame_rate_from_the_obsmat_sample_step(tmp_path):
-    from groupleader.trajectories import frame_rate, read_trajectories
+    from groupleader.pipeline.tracks import frame_rate, read_trajectories
 
     people = {1: _walk(0.0, fps=15.0), 2: _walk(0.7, fps=15.0)}
     p = _obsmat(tmp_path / "obsmat.txt", people, range(1, 301, 6))  # every 6th frame: 15 fps at 0.4 s

@@ -9,14 +9,14 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from test_ours_groups import _rows, _walk
 
-from groupleader.cli import cli
-from groupleader.params import TracksParams
+from groupleader.cli.main import cli
 from groupleader.roles.ours_groups import decide
 from groupleader.roles.pair_features import FEATURES, lag_correlation, longest_run, pair_features, settings
 from groupleader.roles.pair_model import SHIPPED, PairModel, fit, fit_logistic, learned_links, load, sigmoid
+from groupleader.roles.params import TracksParams
 
-from test_ours_groups import _rows, _walk  # noqa: E402  (the walkers of the pairs rule's tests)
 
 def test_features_of_a_three_sample_pair_by_hand():
     # fps 1, three frames; 1 walks along x at 1 m/s; 2 beside at 0.85 m (0.5 heights), then

@@ -8,9 +8,10 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.evaluation.matching import associate, iou_matrix
-from groupleader.params import HOGParams
-from groupleader.people import PeopleDetector, non_max_suppression
+from groupleader.core.boxes import associate
+from groupleader.detect.params import HOGParams
+from groupleader.detect.people import PeopleDetector, non_max_suppression
+from groupleader.evaluation.matching import iou_matrix
 
 
 @pytest.fixture(scope="module")
@@ -170,7 +171,7 @@ def test_detect_regions_matches_full_frame_inside_the_region(shared_dir):
 
 def test_calibrate_lowers_the_resize_for_tall_people_only():
     """auto_upscale: the factor fits the shortest window seen (times the margin) into 128 px."""
-    from groupleader.types import Detections
+    from groupleader.core.types import Detections
 
     class Fixed(PeopleDetector):
         def __init__(self, heights, **kw):

@@ -11,12 +11,14 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.evaluation.matching import associate, pair_video
-from groupleader.motion import MotionDetector, difference_mask
-from groupleader.params import MotionParams, RoleParams
+from groupleader.core.boxes import associate
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, Detections
+from groupleader.detect.motion import MotionDetector, difference_mask
+from groupleader.detect.params import MotionParams
+from groupleader.evaluation.matching import pair_video
+from groupleader.io.sources import open_source
 from groupleader.roles.ours import OurRoles
-from groupleader.sources import open_source
-from groupleader.types import LEADER, MEMBER, NON_MEMBER, Detections
+from groupleader.roles.params import RoleParams
 
 # -- motion threshold (paper 4.1: a grey-level difference counts as change above the threshold) --
 

@@ -2,7 +2,7 @@
 
 import io
 
-from groupleader.progress import progress_bar
+from groupleader.core.progress import progress_bar
 
 
 class Terminal(io.StringIO):

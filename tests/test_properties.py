@@ -10,12 +10,12 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from groupleader.errors import InputError
+from groupleader.core.boxes import associate
+from groupleader.core.errors import InputError
 from groupleader.evaluation.counting import CELLS, accuracy, paper_counts
 from groupleader.evaluation.gt import read_ground_truth
-from groupleader.evaluation.matching import associate
 from groupleader.evaluation.metrics import evaluate_run
-from groupleader.outputs import seal_run
+from groupleader.io.outputs import seal_run
 
 FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 ROLE = st.sampled_from(["leader", "member", "non-member"])

@@ -18,11 +18,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from groupleader.cli import cli
-from groupleader.errors import InputError
-from groupleader.outputs import RunWriter, seal_run
-from groupleader.params import AnalyzeParams, to_dict
-from groupleader.provenance import canonical_json, check_requested, check_run, incoming_dir, params_hash
+from groupleader.cli.main import cli
+from groupleader.core.errors import InputError
+from groupleader.core.params import to_dict
+from groupleader.io.outputs import RunWriter, seal_run
+from groupleader.io.provenance import canonical_json, check_requested, check_run, incoming_dir, params_hash
+from groupleader.pipeline.params import AnalyzeParams
 
 ROOT = Path(__file__).resolve().parents[1]
 GT = ("frame,id,x,y,w,h,role\n1,1,0,0,50,100,leader\n1,2,100,0,50,100,member\n"
@@ -139,9 +140,9 @@ def test_evaluate_no_run_refuses_runs_of_another_mode(tmp_path):
 
 
 def test_default_run_folders_differ_by_role_logic_and_parameters(tmp_path):
-    from groupleader.cli import default_run_dir
+    from groupleader.cli.main import default_run_dir
     from groupleader.evaluation.manifest import read_manifest
-    from groupleader.evaluation.runner import default_runs_dir, manifest_params
+    from groupleader.pipeline.runner import default_runs_dir, manifest_params
 
     paper, ours = AnalyzeParams(), AnalyzeParams().with_overrides({"roles.mode": "ours"})
     assert default_run_dir("clip", paper) == Path("runs") / f"clip-paper-{params_hash(paper)}"
@@ -207,9 +208,9 @@ def test_kill_9_during_a_rerun_never_scores_the_earlier_run_silently(tmp_path):
 def test_one_default_sampling_rate_for_demo_evaluate_compare_and_batch():
     import inspect
 
-    from groupleader.demo import run_demo
-    from groupleader.evaluation.commands import DEFAULT_SAMPLING_RATE
-    from groupleader.params import EvalParams
+    from groupleader.evaluation.params import EvalParams
+    from groupleader.pipeline.demo import run_demo
+    from groupleader.pipeline.evaluate import DEFAULT_SAMPLING_RATE
 
     assert DEFAULT_SAMPLING_RATE == EvalParams().sampling_rate == 1
     for name in ("demo", "evaluate", "compare", "batch"):
@@ -219,7 +220,7 @@ def test_one_default_sampling_rate_for_demo_evaluate_compare_and_batch():
 
 
 def test_replace_without_an_atomic_exchange_leaves_no_mix(tmp_path, monkeypatch):
-    from groupleader import outputs
+    from groupleader.io import outputs
 
     monkeypatch.setattr(outputs, "_exchange", lambda a, b: False)  # a system without renameat2
     out = tmp_path / "run"

@@ -1,4 +1,4 @@
-"""The HOG pyramid rebuilt level by level (groupleader/pyramid.py, issue 8)."""
+"""The HOG pyramid rebuilt level by level (groupleader/detect/pyramid.py, issue 8)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.params import HOGParams
-from groupleader.people import PeopleDetector
-from groupleader.pyramid import LevelDetector, group_rectangles, level_scales
+from groupleader.detect.params import HOGParams
+from groupleader.detect.people import PeopleDetector
+from groupleader.detect.pyramid import LevelDetector, group_rectangles, level_scales
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -153,7 +153,7 @@ def test_people_detector_scores_every_level_itself(monkeypatch):
     in 350 calls on 8 threads under load). With the default grouping the pyramid therefore runs
     level by level, in level order, whatever ``min_level``; its boxes are those of a one-thread
     detectMultiScale."""
-    import groupleader.people
+    import groupleader.detect.people
 
     image = _synthetic_frame()
     before = cv2.getNumThreads()
@@ -166,7 +166,7 @@ def test_people_detector_scores_every_level_itself(monkeypatch):
     finally:
         cv2.setNumThreads(before)
     fake = _NoMultiScale()
-    monkeypatch.setattr(groupleader.people.cv2, "HOGDescriptor", lambda: fake)
+    monkeypatch.setattr(groupleader.detect.people.cv2, "HOGDescriptor", lambda: fake)
     found = PeopleDetector(params=HOGParams()).detect(image)
     height, width = image.shape[:2]  # 640 x 480, HOG on 960 x 720
     assert fake.detect_calls == len(level_scales((960, 720), scale=1.1))  # one call per level

@@ -10,10 +10,10 @@ from click.testing import CliRunner
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from groupleader import render
-from groupleader.cli import cli
-from groupleader.render import Canvas, draw, intersects, legend_rect, place_labels
-from groupleader.types import Detections, Frame, FrameResult, LeaderState, MotionBox
+from groupleader.cli.main import cli
+from groupleader.core.types import Detections, Frame, FrameResult, LeaderState, MotionBox
+from groupleader.render import annotate as render
+from groupleader.render.annotate import Canvas, draw, intersects, legend_rect, place_labels
 
 
 def inside(rect, width, height):
@@ -126,7 +126,7 @@ def make_run(tmp_path, n=4):
 
 
 def test_render_command_one_frame_and_a_strip(tmp_path):
-    from groupleader.replay import frame_results
+    from groupleader.io.replay import frame_results
 
     run = make_run(tmp_path)
     got = frame_results(run, [2, 1])
@@ -159,7 +159,7 @@ def test_render_bad_input_is_one_line(tmp_path, args, problem):
 
 
 def test_render_replays_groups_and_the_new_leader_rows(tmp_path):
-    from groupleader.replay import frame_results
+    from groupleader.io.replay import frame_results
 
     run = make_run(tmp_path)
     (run / "groups.csv").write_text("frame,group_id,track_id,role\n1,4,1,leader\n1,4,2,member\n3,4,1,member\n")
@@ -177,8 +177,8 @@ def test_render_replays_groups_and_the_new_leader_rows(tmp_path):
 
 
 def test_render_finds_a_relative_source_from_another_directory(tmp_path, monkeypatch):
-    from groupleader.replay import frame_results
-    from groupleader.sources import open_source
+    from groupleader.io.replay import frame_results
+    from groupleader.io.sources import open_source
 
     run = make_run(tmp_path)
     monkeypatch.chdir(tmp_path / "seq")

@@ -13,9 +13,9 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.params import AnalyzeParams
-from groupleader.resolution import ReducedFrame, input_image, reduced_size
-from groupleader.types import Frame
+from groupleader.core.types import Frame
+from groupleader.detect.resolution import ReducedFrame, input_image, reduced_size
+from groupleader.pipeline.params import AnalyzeParams
 
 SETS = {"hog.scale": 1.1, "roles.mode": "paper", "roles.state": "transitory"}
 
@@ -31,7 +31,7 @@ def rows(path, first_numeric: int, count: int) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    from groupleader.pipeline import analyze
+    from groupleader.pipeline.video import analyze
     from groupleader.synth.render import iter_scenario_frames
 
     base = tmp_path_factory.mktemp("res")
@@ -89,7 +89,7 @@ def test_max_side_is_validated():
 
 
 def test_reduce_image_averages_fine_stripes_instead_of_aliasing():
-    from groupleader.resolution import reduce_image
+    from groupleader.detect.resolution import reduce_image
 
     stripes = np.zeros((2160, 3840, 3), np.uint8)
     stripes[:, ::2] = 255  # one-pixel stripes: a sampling resize would keep 0s or 255s

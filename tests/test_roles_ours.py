@@ -11,9 +11,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from groupleader.params import RoleParams
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, Detections
 from groupleader.roles.ours import OurRoles
-from groupleader.types import LEADER, MEMBER, NON_MEMBER, Detections
+from groupleader.roles.params import RoleParams
 
 H, W = 200.0, 70.0
 

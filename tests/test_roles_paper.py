@@ -3,11 +3,11 @@ the Video 3 failure of 6.4 and the 25-frame activeness filter."""
 
 import numpy as np
 
-from groupleader.params import RoleParams
+from groupleader.core.types import Detections, MotionBox
 from groupleader.roles.common import ActivenessFilter, decide_state
 from groupleader.roles.exponential import ExponentialRoles
 from groupleader.roles.paper import PaperRoles
-from groupleader.types import Detections, MotionBox
+from groupleader.roles.params import RoleParams
 
 
 def dets(*boxes, ids=None):

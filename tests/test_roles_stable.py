@@ -11,11 +11,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from groupleader.params import RoleParams
-from groupleader.roles.ours import OurRoles
-from groupleader.types import LEADER, MEMBER, NON_MEMBER, Detections
 from test_roles_ours import frames_of, person, roles_on
+
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, Detections
+from groupleader.roles.ours import OurRoles
+from groupleader.roles.params import RoleParams
 
 OURS = RoleParams(mode="ours")
 

@@ -12,17 +12,15 @@ import subprocess
 import cv2
 import numpy as np
 import pytest
-
 from clitools import invoke, one_line
-from groupleader.errors import InputError, ProcessingError
-from groupleader.params import AnalyzeParams, EvalParams, SynthParams
+
+from groupleader.core.errors import InputError, ProcessingError
+from groupleader.evaluation.params import EvalParams
+from groupleader.io.sources import open_source
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.synth.params import SynthParams
 
 STAGE_NAMES = {"EvalParams": "eval", "SynthParams": "synth"}
-from groupleader.sources import open_source
-
-
-
-
 
 
 def square(k, size=(120, 160)):
@@ -152,7 +150,7 @@ class _FakeCapture:
 def test_variable_frame_rate_video_is_whole_and_keeps_its_times(tmp_path, monkeypatch):
     path = tmp_path / "vfr.mkv"
     path.write_bytes(b"\x1a\x45\xdf\xa3" + bytes(2000))
-    monkeypatch.setattr("groupleader.sources.cv2.VideoCapture", _FakeCapture)
+    monkeypatch.setattr("groupleader.io.sources.cv2.VideoCapture", _FakeCapture)
     src = open_source(path)
     frames = list(src)  # before: ProcessingError "decoding stopped at frame 20 of 56"
     assert len(frames) == 20
@@ -165,7 +163,7 @@ def test_a_video_cut_in_half_is_still_a_decode_error(tmp_path, monkeypatch):
 
     path = tmp_path / "cut.mkv"
     path.write_bytes(b"\x1a\x45\xdf\xa3" + bytes(2000))
-    monkeypatch.setattr("groupleader.sources.cv2.VideoCapture", Cut)
+    monkeypatch.setattr("groupleader.io.sources.cv2.VideoCapture", Cut)
     with pytest.raises(ProcessingError, match="decoding stopped at frame 20 of 56"):
         list(open_source(path))
 

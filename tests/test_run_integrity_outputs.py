@@ -17,10 +17,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from clitools import invoke, one_line
 
 import groupleader
-from clitools import invoke, one_line
-from groupleader.runfolder import lock_path
+from groupleader.io.runfolder import lock_path
 
 CODE = Path(groupleader.__file__).resolve().parents[1]  # the code under test, for subprocesses
 ENV = dict(os.environ, PYTHONPATH=str(CODE))
@@ -45,9 +45,8 @@ def write_video(path, n=20, fps=25):
 
 
 def write_mcap(path, n=6, step_ns=40_000_000):
-    from test_mcap import ROS_IMAGE, T0
-
     from mcap_ros2.writer import Writer as Ros2Writer
+    from test_mcap import ROS_IMAGE, T0
 
     with open(path, "wb") as f:
         writer = Ros2Writer(f, chunk_size=1024, compression="none")  # one frame per chunk, CRC the only check
@@ -114,9 +113,9 @@ SLOW_RUN = """
 import sys, time
 from pathlib import Path
 import numpy as np
-from groupleader.pipeline import analyze
-from groupleader.sources import Source
-from groupleader.types import Frame
+from groupleader.pipeline.video import analyze
+from groupleader.io.sources import Source
+from groupleader.core.types import Frame
 
 class Slow(Source):
     def __iter__(self):
@@ -202,7 +201,7 @@ def test_a_table_hitting_a_full_disk_is_not_renamed_and_the_run_says_why(tmp_pat
             return _FullDisk(real_open(path, "wb", buffering=0), newline="", write_through=True)
         return real_open(path, mode, *args, **kw)
 
-    monkeypatch.setattr("groupleader.outputs.open", fake_open, raising=False)
+    monkeypatch.setattr("groupleader.io.outputs.open", fake_open, raising=False)
     video = write_video(tmp_path / "v.mp4", n=60)
     run = tmp_path / "run"
     result, lines = invoke("analyze", video, "--out", run, "-q", "--no-video")
@@ -225,7 +224,7 @@ def test_a_failed_sync_renames_nothing_and_leaves_the_folder_marked_unfinished(t
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         real_fsync(fd)
 
-    monkeypatch.setattr("groupleader.outputs.os.fsync", fsync)
+    monkeypatch.setattr("groupleader.io.outputs.os.fsync", fsync)
     result, lines = invoke("analyze", video, "--out", run, "-q", "--no-video")
     one_line(result, lines, 1, "No space left on device")
     assert str(run) in lines[0]
@@ -310,7 +309,7 @@ def test_a_writer_that_does_not_open_is_not_claimed(tmp_path, monkeypatch):
             pass
 
     video = write_video(tmp_path / "v.mp4", n=5)
-    monkeypatch.setattr("groupleader.render.cv2.VideoWriter", Closed)
+    monkeypatch.setattr("groupleader.render.annotate.cv2.VideoWriter", Closed)
     run = tmp_path / "run"
     result, lines = invoke("analyze", video, "--out", run, "-q")
     one_line(result, lines, 1, "annotated.mp4", "did not open")
@@ -339,7 +338,7 @@ def test_an_annotated_video_without_its_index_is_not_claimed(tmp_path, monkeypat
             Path(self.path).write_bytes(data[: len(data) // 2])  # the moov index never made it
 
     video = write_video(tmp_path / "v.mp4", n=10)
-    monkeypatch.setattr("groupleader.render.cv2.VideoWriter", Cut)
+    monkeypatch.setattr("groupleader.render.annotate.cv2.VideoWriter", Cut)
     run = tmp_path / "run"
     result, lines = invoke("analyze", video, "--out", run, "-q")
     one_line(result, lines, 1, "annotated.mp4", "index")

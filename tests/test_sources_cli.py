@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from groupleader.cli import cli
-from groupleader.errors import InputError
-from groupleader.sources import open_source
+from groupleader.cli.main import cli
+from groupleader.core.errors import InputError
+from groupleader.io.sources import open_source
 
 
 def write_frames(folder, n=6, size=(96, 128), name="frame_{:04d}.png"):

@@ -15,15 +15,17 @@ import cv2
 import numpy as np
 import pytest
 
-from groupleader.matching import Matcher
-from groupleader.motion import MotionDetector, box_motion
-from groupleader.params import AnalyzeParams, PipelineParams
-from groupleader.people import PeopleDetector
-from groupleader.pipeline import analyze, make_role_logic, run
-from groupleader.propagate import BoxPropagator, PointChain, SegmentInterpolator, shift_and_scale
+from groupleader.core.types import LEADER, Detections, Frame
+from groupleader.detect.motion import MotionDetector, box_motion
+from groupleader.detect.params import PipelineParams
+from groupleader.detect.people import PeopleDetector
+from groupleader.detect.propagate import BoxPropagator, PointChain, SegmentInterpolator, shift_and_scale
+from groupleader.detect.strategy import is_keyframe
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.pipeline.schedule import prefetch
+from groupleader.pipeline.video import analyze, make_role_logic, run
 from groupleader.roles.common import ActivenessFilter
-from groupleader.schedule import is_keyframe, prefetch
-from groupleader.types import LEADER, Detections, Frame
+from groupleader.track.matching import Matcher
 
 FAST = {"hog.scale": 1.2, "hog.max_width": 480, "roles.state": "transitory"}
 
@@ -40,7 +42,7 @@ def reference_run(frames, params):
     motion, people = MotionDetector(params=params.motion), PeopleDetector(params=params.hog)
     matcher, activeness = Matcher(params=params.matching), ActivenessFilter(params=params.roles)
     roles = make_role_logic(params.roles)
-    from groupleader.leader import LeaderTracker
+    from groupleader.track.leader import LeaderTracker
 
     leader = LeaderTracker(dsst=params.dsst, heading=params.heading, check=params.leader)
     out, waiting, boxes, masks = [], {}, {}, {}

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from groupleader import detectors, ssd_weights
-from groupleader.params import AnalyzeParams, DetectorParams
-from groupleader.ssd import (HEADS, INPUT, anchors, decode, detections_from_heads, flatten_heads, prune,
-                             to_pixels)
-from groupleader.types import Detections
+from groupleader.core.types import Detections
+from groupleader.detect import detectors, ssd_weights
+from groupleader.detect.params import DetectorParams
+from groupleader.detect.ssd import HEADS, INPUT, anchors, decode, detections_from_heads, flatten_heads, prune, to_pixels
+from groupleader.pipeline.params import AnalyzeParams
 
 P = DetectorParams()
 GRIDS_300 = [(19, 19), (10, 10), (5, 5), (3, 3), (2, 2), (1, 1)]
@@ -197,8 +197,8 @@ def test_real_network_finds_the_people_of_a_tud_campus_frame():
         pytest.skip("TUD-Campus is not on this machine")
     import cv2
 
-    from groupleader.evaluation.matching import associate
-    from groupleader.ssd import SSDDetector
+    from groupleader.core.boxes import associate
+    from groupleader.detect.ssd import SSDDetector
 
     image = cv2.imread(str(TUD / "img1/000001.jpg"))
     gt = np.loadtxt(TUD / "gt/gt.txt", delimiter=",", usecols=range(6))
@@ -232,11 +232,11 @@ class _FakeSSD:
 
 
 def _run(monkeypatch, overrides, share=0.4):
-    import groupleader.ssd
-    from groupleader.pipeline import run
-    from groupleader.types import Frame
+    import groupleader.detect.ssd
+    from groupleader.core.types import Frame
+    from groupleader.pipeline.video import run
 
-    monkeypatch.setattr(groupleader.ssd, "SSDDetector", _FakeSSD)
+    monkeypatch.setattr(groupleader.detect.ssd, "SSDDetector", _FakeSSD)
     _FakeSSD.seen, _FakeSSD.share = [], share
     frames = [Frame(i, i * 40_000_000, np.full((480, 640, 3), 90, np.uint8)) for i in range(1, 7)]
     params = AnalyzeParams().with_overrides({"roles.mode": "paper", "pipeline.track_leader": False, **overrides})
@@ -269,7 +269,7 @@ def test_real_network_gives_each_thread_its_own_frame():
 
     import cv2
 
-    from groupleader.ssd import SSDDetector
+    from groupleader.detect.ssd import SSDDetector
 
     images = [cv2.imread(str(TUD / f"img1/{i:06d}.jpg")) for i in (1, 40)]
     images[1] = cv2.flip(images[1], 1)  # a different picture with people elsewhere

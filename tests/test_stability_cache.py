@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from groupleader.params import FAST, AnalyzeParams
-from groupleader.pipeline import analyze
+from groupleader.pipeline.params import FAST, AnalyzeParams
+from groupleader.pipeline.video import analyze
 from groupleader.synth.render import render_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,6 +43,6 @@ def test_cached_runs_write_the_same_tables_as_uncached(tmp_path, fast):
     assert (filled / "detections.csv").read_bytes() == want
     assert (hit / "detections.csv").read_bytes() == want
     # The pipeline's own detector is back once the cache is closed.
-    import groupleader.pipeline as pipeline
+    import groupleader.pipeline.video as pipeline
 
     assert pipeline.PeopleDetector is not stability.CachedPeopleDetector

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from groupleader.cli import cli
-from groupleader.errors import InputError
+from groupleader.cli.main import cli
+from groupleader.core.errors import InputError
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER
 from groupleader.evaluation.gt import read_ground_truth
-from groupleader.params import SynthParams
+from groupleader.synth.params import SynthParams
 from groupleader.synth.render import (
     GT_COLUMNS,
     build_scene,
@@ -23,7 +24,6 @@ from groupleader.synth.render import (
     scene_description,
 )
 from groupleader.synth.scenarios import SCENARIOS
-from groupleader.types import LEADER, MEMBER, NON_MEMBER
 
 
 def _solo(scene, actor_id):

@@ -3,10 +3,18 @@
 import numpy as np
 import pytest
 
-from groupleader.matching import Matcher
-from groupleader.params import MatchingParams, RoleParams, TrackingParams
-from groupleader.tracking import CONFIRMED, PersonTrack, PersonTracker, bhattacharyya, make_tracker, torso_histograms
-from groupleader.types import Detections
+from groupleader.core.types import Detections
+from groupleader.roles.params import RoleParams
+from groupleader.track.matching import Matcher
+from groupleader.track.params import MatchingParams, TrackingParams
+from groupleader.track.tracking import (
+    CONFIRMED,
+    PersonTrack,
+    PersonTracker,
+    bhattacharyya,
+    make_tracker,
+    torso_histograms,
+)
 
 W, H = 640, 360
 RED, BLUE, GREEN = (30, 30, 220), (220, 60, 30), (40, 200, 40)  # BGR torso colours

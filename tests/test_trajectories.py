@@ -8,13 +8,19 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from groupleader.cli import cli
+from groupleader.cli.main import cli
+from groupleader.core.types import Detections, MotionBox
 from groupleader.evaluation.leadership import LeadershipParams, lagged_correlation, leaders
-from groupleader.params import RoleParams, TracksParams
+from groupleader.pipeline.tracks import (
+    analyze_tracks,
+    ground_scale,
+    interpolate,
+    motion_shares,
+    read_trajectories,
+    world_to_image,
+)
 from groupleader.roles.paper import PaperRoles
-from groupleader.trajectories import (analyze_tracks, ground_scale, interpolate, motion_shares, read_trajectories,
-                                      world_to_image)
-from groupleader.types import Detections, MotionBox
+from groupleader.roles.params import RoleParams, TracksParams
 
 
 def _obsmat(path, rows):
@@ -128,7 +134,7 @@ def test_analyze_tracks_cli_folders_per_logic_and_no_silent_replace(tmp_path, mo
 def test_pedestrians_preset_sets_ours_links_and_set_wins(tmp_path):
     import json
 
-    from groupleader.params import PEDESTRIANS
+    from groupleader.pipeline.params import PEDESTRIANS
 
     rows = [(f, k, 0.02 * f, 0.5 * k) for f in range(1, 31) for k in (1, 2)]
     p = _obsmat(tmp_path / "obsmat.txt", rows)

@@ -7,10 +7,9 @@ import click
 import pytest
 from click.testing import CliRunner
 
-from groupleader.outputs import seal_run
-
-from groupleader.cli import cli
-from groupleader.cli_vocab import RENAMED, ROLE_LOGICS, SHORT, VOCABULARY, Renamed, RoleLogic
+from groupleader.cli.main import cli
+from groupleader.cli.vocab import RENAMED, ROLE_LOGICS, SHORT, VOCABULARY, Renamed, RoleLogic
+from groupleader.io.outputs import seal_run
 
 
 def walk(group: click.Group, prefix=()):
@@ -55,7 +54,7 @@ def test_every_visible_option_is_spelled_as_the_vocabulary_says(name, command):
         shorts = [o for o in opt.opts + opt.secondary_opts if not o.startswith("--")]
         # One long name per option: a second would be the same concept spelled twice.
         assert len(longs) == 1, f"{name}: {opt.opts} spells one option several ways"
-        assert longs[0] in SPELLINGS, (f"{name}: {longs[0]} is in no row of VOCABULARY (groupleader/cli_vocab.py); "
+        assert longs[0] in SPELLINGS, (f"{name}: {longs[0]} is in no row of VOCABULARY (groupleader/cli/vocab.py); "
                                        "use the existing spelling of its concept, or add a row for a new one")
         for short in shorts:
             assert SHORT.get(short) == longs[0], f"{name}: {short} is bound to {SHORT.get(short)}, not {longs[0]}"
@@ -99,7 +98,7 @@ def test_concepts_used_by_several_commands_share_one_spelling():
                 where.setdefault(opt.opts[0] if opt.opts[0].startswith("--") else opt.opts[-1], set()).add(name)
     # The renames of this version: the old spelling is visible nowhere.
     for renames in RENAMED.values():
-        for old, new in renames.items():
+        for old, _new in renames.items():
             if old not in SPELLINGS:
                 assert old not in where, f"{old} still visible in {where.get(old)}"
     assert {"analyze", "demo", "evaluate", "batch"} <= where["--roles"]
@@ -173,7 +172,7 @@ def test_compare_table_option(run_and_gt):
 
 
 def test_old_runs_root_spelling_is_forwarded(monkeypatch, tmp_path):
-    from groupleader.evaluation import commands
+    from groupleader.pipeline import evaluate as commands
 
     seen = {}
     monkeypatch.setattr(commands, "compare_command", lambda **kw: seen.update(kw) or "")
@@ -185,7 +184,7 @@ def test_old_runs_root_spelling_is_forwarded(monkeypatch, tmp_path):
 
 
 def test_batch_old_spellings_are_forwarded(monkeypatch):
-    import groupleader.batch as batch
+    import groupleader.pipeline.batch as batch
 
     seen = {}
 

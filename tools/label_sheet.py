@@ -86,7 +86,7 @@ def id_colour(track_id: int) -> tuple[int, int, int]:
 
 def iter_frames(source: Path, last: int):
     """Yield (k, BGR image) for k = 1..last from an image folder or a video file."""
-    from groupleader.sources import open_source
+    from groupleader.io.sources import open_source
 
     for frame in open_source(source, end=last):
         yield frame.index, frame.image

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import click
 
-from groupleader.cli import cli
-from groupleader.cli_vocab import Renamed, RoleLogic
+from groupleader.cli.main import cli
+from groupleader.cli.vocab import Renamed, RoleLogic
 
 
 def _kind(param: click.Parameter) -> str:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from groupleader.types import FINAL_ROLES, LEADER, NON_MEMBER
+from groupleader.core.types import FINAL_ROLES, LEADER, NON_MEMBER
 
 CELLS = ("leader_correct", "leader_incorrect", "member_correct", "member_incorrect")
 #: Row/column label of the confusion matrix for "no box on that side".

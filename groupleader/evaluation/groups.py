@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from groupleader.errors import InputError
+from groupleader.core.errors import InputError
 
 Partition = list[frozenset]
 
@@ -373,7 +373,7 @@ def groups_from_roles(gt) -> TrueGroups:
 def map_tracks_to_gt(run_dir: str | Path, gt, *, iou: float = 0.5) -> dict[int, int]:
     """Run track id -> the GT id its boxes matched (IoU >= ``iou``, one-to-one per frame) on most
     of the labelled frames. ``gt``: GroundTruth with ids."""
-    from groupleader.evaluation.matching import associate
+    from groupleader.core.boxes import associate
     from groupleader.evaluation.run import read_detections
 
     pred = read_detections(run_dir)

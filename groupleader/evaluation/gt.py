@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from groupleader.errors import InputError
-from groupleader.types import FINAL_ROLES, LEADER, MEMBER, NON_MEMBER
+from groupleader.core.errors import InputError
+from groupleader.core.types import FINAL_ROLES, LEADER, MEMBER, NON_MEMBER
 
 _ALIASES = {"nonmember": NON_MEMBER, "non-group-member": NON_MEMBER, "group-member": MEMBER,
             "group-leader": LEADER}
@@ -186,7 +186,7 @@ def read_native(path: str | Path) -> GroundTruth:
     for line, fields in rows_iter:
         if len(fields) != len(header):
             raise InputError(path, f"expected {len(header)} fields, got {len(fields)}", line=line)
-        get = lambda name: fields[col[name]] if name in col else ""  # noqa: E731
+        get = lambda name: fields[col[name]] if name in col else ""  # noqa: E731, B023  (called within this iteration)
         frame = parse_number(get("frame"), path, line, "frame", integer=True)
         if all(not get(c) for c in ("x", "y", "w", "h", "role")):
             if frame < 1:

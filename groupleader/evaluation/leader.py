@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from groupleader.core.types import LEADER
 from groupleader.evaluation.gt import GroundTruth
 from groupleader.evaluation.run import LeaderTrack
-from groupleader.types import LEADER
 
 
 def _pairwise_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from groupleader.errors import InputError
+from groupleader.core.errors import InputError
 
 _VIDEO_KEYS = {"name", "source", "gt", "roles", "sampling_rate", "state", "params", "total_frames", "start", "end"}
 

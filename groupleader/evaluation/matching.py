@@ -12,44 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
-from groupleader.matching import iou_matrix, leftovers
-
-#: Cost of a forbidden pair; above the total cost of any allowed assignment (each <= 1).
-_FORBIDDEN = 1e6
-
-
-def assign(iou: np.ndarray, *, iou_threshold: float = 0.5) -> np.ndarray:
-    """Rows/columns of the optimal pairs of an (N, M) IoU matrix with IoU >= threshold: (K, 2)."""
-    if iou.size == 0:
-        return np.zeros((0, 2), dtype=int)
-    allowed = iou >= iou_threshold
-    if not allowed.any():
-        return np.zeros((0, 2), dtype=int)
-    rows, cols = linear_sum_assignment(np.where(allowed, 1.0 - iou, _FORBIDDEN))
-    keep = allowed[rows, cols]
-    return np.stack([rows[keep], cols[keep]], axis=1).astype(int)
-
-
-def associate(pred_xywh: np.ndarray, gt_xywh: np.ndarray, *, iou_threshold: float = 0.5
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Match predicted boxes (N, 4) to ground-truth boxes (M, 4) one-to-one.
-
-    Returns ``(matches, unmatched_pred, unmatched_gt)``: matches (K, 2) int rows
-    ``[pred_index, gt_index]`` sorted by pred_index, and the indices (sorted) left over on
-    either side. An unmatched prediction is a false positive; an unmatched GT box a miss.
-    """
-    pred_xywh = np.asarray(pred_xywh, dtype=float).reshape(-1, 4)
-    gt_xywh = np.asarray(gt_xywh, dtype=float).reshape(-1, 4)
-    return associate_iou(iou_matrix(pred_xywh, gt_xywh), iou_threshold=iou_threshold)
-
-
-def associate_iou(iou: np.ndarray, *, iou_threshold: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`associate` on a given (N, M) IoU matrix (one its caller has already edited)."""
-    matches = assign(iou, iou_threshold=iou_threshold)
-    matches = matches[np.argsort(matches[:, 0], kind="stable")]
-    return (matches, *leftovers(matches, *iou.shape))
+from groupleader.core.boxes import assign, iou_matrix
 
 
 def frame_slices(frame: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

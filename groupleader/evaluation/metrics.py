@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from groupleader.errors import InputError
+from groupleader.core.errors import InputError
+from groupleader.core.types import LEADER
 from groupleader.evaluation.counting import accuracy, confusion, paper_counts, role_scores
 from groupleader.evaluation.gt import GroundTruth, sample_frames
 from groupleader.evaluation.leader import leader_scores
 from groupleader.evaluation.matching import pair_video
 from groupleader.evaluation.mot import clear_mot
-from groupleader.evaluation.run import LeaderTrack, Predictions, read_detections, read_leader, read_params
-from groupleader.params import EvalParams
-from groupleader.provenance import RunProvenance, check_requested, check_run
-from groupleader.types import LEADER
+from groupleader.evaluation.params import EvalParams
+from groupleader.evaluation.run import LeaderTrack, Predictions, read_detections, read_leader
+from groupleader.io.provenance import RunProvenance, check_requested, check_run, read_params
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,7 @@ def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = E
 
     Refuses (InputError) a run that is unfinished, partial or whose tables do not match the hashes
     in its params.json, unless ``allow_partial``; and one made with another role logic than
-    ``expect_mode`` or other parameters than ``expect_params`` (see :mod:`groupleader.provenance`).
+    ``expect_mode`` or other parameters than ``expect_params`` (see :mod:`groupleader.io.provenance`).
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():

@@ -12,17 +12,17 @@ from __future__ import annotations
 import io
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from decimal import ROUND_HALF_UP, Decimal
-from typing import Sequence
 
 import numpy as np
 import pandas as pd
 
-from groupleader import __version__
+from groupleader.core.types import FINAL_ROLES
+from groupleader.core.version import __version__
 from groupleader.evaluation.counting import CELLS, role_scores
 from groupleader.evaluation.metrics import VideoEvaluation
-from groupleader.types import FINAL_ROLES
 
 TABLE2_COLUMNS = ("Total frames", "Sampling frame rate", "Sample frames", "Detection boxes", "Leader correct",
                   "Leader incorrect", "Member correct", "Member incorrect", "Accuracy (%)")

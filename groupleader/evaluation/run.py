@@ -7,16 +7,16 @@ the group called a non-member, false positives included.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from groupleader.errors import InputError
-from groupleader.evaluation.gt import parse_number, csv_rows
-from groupleader.types import BOXLESS_SOURCES, LEADER_SOURCES, NON_MEMBER, POTENTIAL_MEMBER, ROLES, UNASSIGNED
+from groupleader.core.errors import InputError
+from groupleader.core.types import BOXLESS_SOURCES, LEADER_SOURCES, NON_MEMBER, POTENTIAL_MEMBER, ROLES, UNASSIGNED
+from groupleader.evaluation.gt import csv_rows, parse_number
+from groupleader.io.provenance import _in_run
 
 DETECTION_COLUMNS = ("frame", "track_id", "x", "y", "w", "h", "score", "role", "tag")
 LEADER_COLUMNS = ("frame", "source", "track_id", "x", "y", "w", "h", "psr", "lost", "heading_dx", "heading_dy",
@@ -61,19 +61,6 @@ class LeaderTrack:
     source: np.ndarray = None  # type: ignore[assignment]
     frames_without_box: np.ndarray = None  # type: ignore[assignment]
     lost_frames: np.ndarray = None  # type: ignore[assignment]
-
-
-def _in_run(path: str | Path, name: str) -> Path:
-    """``path`` itself, or the file ``name`` inside it when ``path`` is a run folder."""
-    path = Path(path)
-    if path.is_dir():
-        return path / name
-    if path.is_file() and path.suffix.lower() != Path(name).suffix:
-        if path.suffix.lower() == ".csv":  # a run's detections.csv given for the run: its sibling
-            return path.with_name(name)
-        raise InputError(path, "not a run folder: expected a folder written by 'groupleader analyze' "
-                               "(or its detections.csv)")
-    return path
 
 
 def _header(path: Path, rows, expected: tuple[str, ...]) -> dict[str, int]:
@@ -176,15 +163,3 @@ def read_leader(path: str | Path) -> LeaderTrack | None:
     )
 
 
-def read_params(path: str | Path) -> dict | None:
-    """``params.json`` of a run folder as a dict; None when absent."""
-    path = _in_run(path, "params.json")
-    if not path.is_file():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise InputError(path, f"not valid JSON: {exc.msg}", line=exc.lineno) from None
-    if not isinstance(data, dict):
-        raise InputError(path, "params.json must hold a JSON object")
-    return data

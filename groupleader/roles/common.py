@@ -6,9 +6,9 @@ from collections import defaultdict, deque
 
 import numpy as np
 
-from groupleader.matching import iou_matrix
-from groupleader.params import RoleParams
-from groupleader.types import Detections, MotionBox
+from groupleader.core.boxes import iou_matrix
+from groupleader.core.types import Detections, MotionBox
+from groupleader.roles.params import RoleParams
 
 
 def box_gaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -117,3 +117,12 @@ class ActivenessFilter:
             changed = (np.ptp(values, axis=0) > self.tolerance).any() or len(tags) > 1
             if not changed:
                 self.eliminated[tid] = self._last_box[tid].copy()
+
+
+def per_person(frame: np.ndarray, ids: np.ndarray, xywh: np.ndarray):
+    """Each person's rows: yields (frames (K,), ids (K,), boxes (K, 4)), frames ascending, by id
+    (one empty triple for no rows at all)."""
+    order = np.lexsort((frame, ids))
+    f, i, b = frame[order], ids[order], xywh[order]
+    cuts = np.flatnonzero(np.diff(i)) + 1
+    yield from zip(np.split(f, cuts), np.split(i, cuts), np.split(b, cuts))

@@ -20,9 +20,9 @@ from collections import defaultdict
 
 import numpy as np
 
-from groupleader.params import RoleParams
+from groupleader.core.types import FINAL_ROLES, Detections, MotionBox
 from groupleader.roles.paper import PERMANENT, PaperRoles, the_group
-from groupleader.types import FINAL_ROLES, Detections, MotionBox
+from groupleader.roles.params import RoleParams
 
 
 class ExponentialRoles:

@@ -49,10 +49,10 @@ from collections import deque
 
 import numpy as np
 
-from groupleader.params import RoleParams
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, UNASSIGNED, Detections, MotionBox
 from groupleader.roles.common import overlaps
 from groupleader.roles.ours_tracks import TrackEvidence, slope
-from groupleader.types import LEADER, MEMBER, NON_MEMBER, UNASSIGNED, Detections, MotionBox
+from groupleader.roles.params import RoleParams
 
 TAG = "transient"  # roles may still change on later frames (paper Table 1's transient type)
 

@@ -37,11 +37,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groupleader.params import RoleParams, TracksParams
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, Detections, MotionBox
+from groupleader.roles.common import per_person
+
 # Paper Table 1's permanent type: decided on the whole file, no later frame changes it.
 from groupleader.roles.paper import PERMANENT
-from groupleader.trajectories import per_person
-from groupleader.types import LEADER, MEMBER, NON_MEMBER, Detections, MotionBox
+from groupleader.roles.params import RoleParams, TracksParams
 
 
 @dataclass

@@ -13,7 +13,7 @@ from collections import deque
 
 import numpy as np
 
-from groupleader.params import RoleParams
+from groupleader.roles.params import RoleParams
 
 
 def slope(t: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groupleader.params import TracksParams
 from groupleader.roles.ours_groups import candidate_pairs, evidence_tracks, in_step
+from groupleader.roles.params import TracksParams
 
 #: Feature names, in the order of :attr:`PairFeatures.x`'s columns.
 FEATURES = ("log_common", "walk_share", "log_dist_median", "log_dist_q10", "log_dist_q90", "near_share",

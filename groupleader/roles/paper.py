@@ -22,10 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from groupleader.params import RoleParams
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, POTENTIAL_MEMBER, UNASSIGNED, Detections, MotionBox
 from groupleader.roles.common import box_gaps, decide_state, overlaps, overlaps_motion
-from groupleader.types import (LEADER, MEMBER, NON_MEMBER, POTENTIAL_MEMBER, UNASSIGNED, Detections,
-                               MotionBox)
+from groupleader.roles.params import RoleParams
 
 PERMANENT = "permanent"
 #: Table 1 knows one group (4.2: "a set of people having one leader and his/her current

@@ -22,9 +22,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from groupleader.errors import InputError, ProcessingError
-from groupleader.params import SynthParams, to_dict
+from groupleader.core.errors import InputError, ProcessingError
+from groupleader.core.params import to_dict
+from groupleader.core.types import LEADER
 from groupleader.synth.figure import Pose, draw_labels, paste, patch_box
+from groupleader.synth.params import SynthParams
 from groupleader.synth.room import Room, add_noise, make_room, shake_offsets, shift_image
 from groupleader.synth.scenarios import (
     DEFAULT_FRAMES,
@@ -35,7 +37,6 @@ from groupleader.synth.scenarios import (
     actor_track,
     build_script,
 )
-from groupleader.types import LEADER
 
 GT_COLUMNS = ("frame", "id", "x", "y", "w", "h", "role", "heading_dx", "heading_dy", "static", "visibility")
 

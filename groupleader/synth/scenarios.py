@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groupleader.core.types import LEADER, MEMBER, NON_MEMBER
 from groupleader.synth.figure import FigureStyle
 from groupleader.synth.room import Prop, display_case, luminance
-from groupleader.types import LEADER, MEMBER, NON_MEMBER
 
 #: Scenario name -> one-line description (the CLI's ``synth --list``).
 SCENARIOS: dict[str, str] = {

@@ -1,0 +1,387 @@
+"""The only place that knows the order of the stages (paper Fig. 1).
+
+source -> motion (4.1) -> people (3.2; or SSD, ``detector.kind``: groupleader.detect.detectors)
+-> matching (3.2) -> activeness filter + roles (4.2, 6.6) -> leader tracker and heading (5)
+-> FrameResult -> writers.
+
+Speed options (``PipelineParams``; ours, not in the paper): the detection strategy
+(``groupleader.detect.strategy``) runs HOG on every frame, or on every k-th frame with Lucas-Kanade
+propagation between, or interpolation between two detections, for which the frames between wait
+for the next detection (``groupleader.detect.propagate``); HOG restricted to the motion box, HOG on
+worker threads over frames in flight, and a decode thread (``groupleader.pipeline.schedule``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from groupleader.core.errors import GroupleaderError
+from groupleader.core.params import to_dict
+from groupleader.core.progress import progress_bar
+from groupleader.core.types import LEADER, Frame, FrameResult
+from groupleader.detect import detectors
+from groupleader.detect.motion import MotionDetector, box_motion
+from groupleader.detect.people import PeopleDetector
+from groupleader.detect.resolution import reduce_frames, to_input_pixels
+from groupleader.detect.strategy import make_strategy
+from groupleader.io.outputs import RunWriter
+from groupleader.io.sources import Source, open_source
+from groupleader.pipeline.params import AnalyzeParams
+from groupleader.pipeline.schedule import prefetch
+from groupleader.roles.common import ActivenessFilter
+from groupleader.roles.params import RoleParams
+from groupleader.track.tracking import make_tracker, tracker_kind
+
+
+def make_role_logic(params: RoleParams):
+    """The role logic named by ``params.mode``."""
+    if params.mode == "paper":
+        from groupleader.roles.paper import PaperRoles
+
+        return PaperRoles(params=params)
+    if params.mode == "exponential":
+        from groupleader.roles.exponential import ExponentialRoles
+
+        return ExponentialRoles(params=params)
+    if params.mode == "ours":
+        from groupleader.roles.ours import OurRoles
+
+        return OurRoles(params=params)
+    raise ValueError(f"unknown role logic {params.mode!r}; use paper, exponential or ours")
+
+
+class _Clock:
+    """Adds the wall time of each stage into ``totals[name]`` (seconds), when given."""
+
+    def __init__(self, totals: dict[str, float] | None):
+        self.totals = totals
+
+    @contextmanager
+    def __call__(self, name: str):
+        if self.totals is None:
+            yield
+            return
+        began = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.totals[name] = self.totals.get(name, 0.0) + time.perf_counter() - began
+
+
+def _calibrate(frames: Iterator[Frame], people: PeopleDetector, params: AnalyzeParams, clock: _Clock,
+               resolved: dict | None) -> Iterator[Frame]:
+    """``hog.auto_upscale`` / ``hog.auto_levels``: calibrate on the opening frames before anything
+    runs, so every frame uses one factor and results stay independent of thread timing. Returns
+    the frames, the opening ones included."""
+    opening = list(itertools.islice(frames, max(1, params.hog.auto_frames)))
+    images = [f.image for f in opening]
+    with clock("hog"):
+        if params.hog.auto_upscale:
+            factor = people.calibrate(images)
+            if resolved is not None:
+                resolved["hog.upscale"] = round(factor, 4)
+        if params.hog.auto_levels:
+            level = people.calibrate_levels(images)
+            if resolved is not None:
+                resolved["hog.min_level"] = level
+    return itertools.chain(opening, frames)
+
+
+def _choose_detector(frames: Iterator[Frame], params: AnalyzeParams, make_hog, clock: _Clock,
+                     resolved: dict | None):
+    """``detector.kind = auto``: SSD on the opening frames picks the detector for the whole video
+    (``groupleader.detect.detectors.choose``), before anything runs. Returns the frames, opening ones
+    included, and the detector."""
+    from groupleader.detect.ssd import SSDDetector
+
+    opening = list(itertools.islice(frames, max(1, params.detector.auto_frames)))
+    with clock("hog"):
+        ssd = SSDDetector(params=params.detector)
+        kind = detectors.choose(ssd, [f.image for f in opening], params.detector)
+        people = detectors.build(kind, params.detector, make_hog, ssd=ssd)
+    if resolved is not None:
+        resolved["detector.kind"] = kind
+    return itertools.chain(opening, frames), people
+
+
+def run(frames: Iterator[Frame], params: AnalyzeParams = AnalyzeParams(), *,
+        stage_times: dict[str, float] | None = None, resolved: dict | None = None) -> Iterator[FrameResult]:
+    """Run every stage over ``frames``; yields one FrameResult per frame, in order.
+
+    The motion box of frame t needs frame t+1 (4.1), and the role logic may hold frames back
+    while it decides the state (4.2), so results come out a little behind the input; nothing
+    but those few frames (plus, with the speed options of :class:`PipelineParams`, at most
+    ``hog_threads * detect_every`` frames in flight and ``decode_ahead`` decoded ones) is held.
+
+    Which frames HOG runs on, and where the others' boxes come from, is the detection strategy
+    (``groupleader.detect.strategy``); every stateful stage runs here, on frames in order, so
+    results do not depend on thread timing.
+    ``stage_times``: when given, wall seconds per stage are added into it (``decode``, ``motion``,
+    ``hog``, ``propagate``, ``matching``, ``roles``, ``leader``).
+    """
+    # ``pipeline.opencv_threads`` holds for the whole run: set before the detector is built (its
+    # pyramid's threads are sized from OpenCV's count) and before the calibrations' HOG passes,
+    # and restored however the run ends.
+    threads_before = cv2.getNumThreads()
+    if params.pipeline.opencv_threads > 0:
+        cv2.setNumThreads(params.pipeline.opencv_threads)
+    try:
+        yield from _stages(frames, params, stage_times=stage_times, resolved=resolved)
+    finally:
+        if params.pipeline.opencv_threads > 0:
+            cv2.setNumThreads(threads_before)
+
+
+def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict[str, float] | None,
+            resolved: dict | None) -> Iterator[FrameResult]:
+    """:func:`run`'s stages, in order."""
+    sched = params.pipeline
+    clock = _Clock(stage_times)
+    motion = MotionDetector(params=params.motion)
+    def make_hog():
+        return PeopleDetector(params=params.hog)
+
+    kind = params.detector.kind
+    people = None if kind == "auto" else detectors.build(kind, params.detector, make_hog)
+    matcher = make_tracker(matching=params.matching, tracking=params.tracking, role_mode=params.roles.mode)
+    activeness = ActivenessFilter(params=params.roles)
+    roles = make_role_logic(params.roles)
+    leader = None
+    if sched.track_leader:
+        from groupleader.track.leader import LeaderTracker
+
+        leader = LeaderTracker(dsst=params.dsst, heading=params.heading, check=params.leader,
+                               person_tracker=tracker_kind(params.matching, params.roles.mode) == "kalman")
+    waiting: dict[int, tuple[Frame, list]] = {}  # frames the role logic has not released yet
+    motion_boxes: dict[int, object] = {}
+    masks: dict[int, np.ndarray | None] = {}  # motion masks of those frames, for the leader's checks
+
+    def consume(released_by_strategy) -> Iterator[FrameResult]:
+        """Matching and the role logic on each frame's boxes, in frame order; then the leader."""
+        for item, dets in released_by_strategy:
+            frame = item.frame
+            motion_boxes[frame.index] = item.box
+            if leader is not None:
+                masks[frame.index] = item.mask
+            with clock("matching"):
+                dets.motion = box_motion(item.mask, dets.xywh)
+                matched = matcher.update(dets, frame.index, image=frame.image)
+            with clock("roles"):
+                matched = matched[activeness.keep(matched)]
+                waiting[frame.index] = (frame, matcher.missing_boxes(frame.index))
+                released = roles.update(frame.index, matched, item.box)
+            yield from finish(released)
+
+    def finish(released) -> Iterator[FrameResult]:
+        """Frames the role logic has decided: activeness, the leader tracker, the result."""
+        for index, dets in released:
+            frame, history = waiting.pop(index)
+            with clock("roles"):
+                activeness.observe(dets, index)
+            state = None
+            if leader is not None:
+                with clock("leader"):
+                    is_leader = dets.roles == LEADER
+                    box = tuple(map(float, dets.xywh[is_leader][0])) if is_leader.any() else None
+                    tid = int(dets.track_ids[is_leader][0]) if is_leader.any() else None
+                    state = leader.update(frame, box, track_id=tid, detections=dets, mask=masks.get(index))
+            masks.pop(index, None)
+            yield to_input_pixels(FrameResult(frame, motion_boxes.pop(index, None), dets, history, state))
+
+    frames = iter(frames)
+    if sched.max_side > 0:
+        frames = reduce_frames(frames, sched.max_side, resolved)
+    if people is None:
+        frames, people = _choose_detector(frames, params, make_hog, clock, resolved)
+    if (params.hog.auto_upscale or params.hog.auto_levels) and hasattr(people, "calibrate"):
+        frames = _calibrate(frames, people, params, clock, resolved)
+    strategy = make_strategy(sched, people=people, clock=clock)
+    source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
+    previous: Frame | None = None  # the frame whose motion box needs the next one
+    try:
+        try:
+            while True:
+                with clock("decode"):
+                    frame = next(source, None)
+                if frame is None:
+                    break
+                with clock("motion"):
+                    box = motion.update(frame.image)  # the box of the previous frame
+                if previous is not None:
+                    before, previous = previous, None  # never submitted twice, even on failure
+                    yield from consume(strategy.submit(before, box, motion.last_mask))
+                previous = frame
+        except (Exception, KeyboardInterrupt):
+            # A source failing part-way (or Ctrl-C): release what was computed, then re-raise, so
+            # the writers keep every frame decoded before the failure.
+            try:
+                if previous is not None:
+                    yield from consume(strategy.submit(previous, None, None))
+                yield from consume(strategy.flush())
+            except Exception:  # the frames in flight failed too: keep what was released
+                pass
+            yield from finish(roles.flush())
+            raise
+        if previous is not None:
+            yield from consume(strategy.submit(previous, None, None))
+        yield from consume(strategy.flush())
+        yield from finish(roles.flush())
+    finally:
+        strategy.close()
+        close = getattr(source, "close", None)
+        if close is not None:
+            close()
+
+
+class Terminated(GroupleaderError):
+    """SIGTERM, raised where the work is so outputs close as partial (exit 143)."""
+
+    exit_code = 143
+
+
+@contextmanager
+def sigterm_as_exception():
+    """SIGTERM ends the run like Ctrl-C: outputs are closed and marked partial, not lost."""
+    def handler(signum, frame):
+        raise Terminated("terminated (SIGTERM)")
+
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _counted(frames: Iterator[Frame], bar) -> Iterator[Frame]:
+    """Advance the progress bar as frames are decoded: results come out late (the role logic
+    holds its opening frames), and a bar counting them would stand still at the start."""
+    for frame in frames:
+        bar.update(1)
+        yield frame
+
+
+def source_files(src: Source) -> list[Path]:
+    """The files a run reads (outputs must not be any of them)."""
+    files = list(src.images or []) if src.kind == "images" else [src.path]
+    if src.kind == "images":
+        files += [src.path / "seqinfo.ini", src.path.parent / "seqinfo.ini"]
+    return files
+
+
+def analyze(source: str | Path | Source, *, out_dir: Path, params: AnalyzeParams = AnalyzeParams(),
+            render_video: bool = False, progress: bool = True, mcap_out: Path | None = None,
+            start: int = 1, end: int | None = None, topic: str | None = None, keep: tuple[str, ...] = (),
+            lock_wait: float = 0.0) -> Path:
+    """Analyse one video into ``out_dir`` (detections.csv, motion.csv, leader.csv, params.json and,
+    with ``render_video``, annotated.mp4). Returns ``out_dir``.
+
+    Before anything is written: an output that is an input file is refused, and the run folder
+    is locked against a second run (``groupleader.io.runfolder``; ``lock_wait`` seconds are waited
+    for a live owner to finish). A failure part-way keeps what was computed: the tables are
+    closed with the frames done and ``params.json`` says ``"partial": true`` with the reason; the
+    error is then re-raised. The new run replaces an earlier one in ``out_dir`` whole when it
+    closes (``keep``: entries of the earlier folder carried over; see
+    :class:`~groupleader.io.outputs.RunWriter`).
+    """
+    from groupleader.io.runfolder import RunLock, check_not_inside, check_outputs
+
+    src = source if isinstance(source, Source) else open_source(source, start=start, end=end, topic=topic)
+    out_dir = Path(out_dir)
+    names = [f"{t}.csv{x}" for t in RunWriter.TABLES for x in ("", ".partial")] + ["params.json", "params.json.partial"]
+    if render_video:
+        names += ["annotated.mp4", "annotated.partial.mp4"]
+    outputs = [(f"--out {out_dir}", out_dir / name) for name in names]
+    if mcap_out is not None:
+        mcap_out = Path(mcap_out)
+        outputs += [("--mcap-out", mcap_out), ("--mcap-out", mcap_out.with_name(mcap_out.name + ".partial"))]
+    check_outputs(source_files(src), outputs)
+    check_not_inside(source_files(src), out_dir, keep=keep)
+    if params.detector.kind != "hog":  # missing weights: say so before any output is written
+        from groupleader.detect import ssd_weights
+
+        ssd_weights.find(params.detector.ssd_weights)
+    with RunLock(out_dir, wait=lock_wait):
+        return _analyze_locked(src, out_dir, params=params, render_video=render_video, progress=progress,
+                               mcap_out=mcap_out, keep=keep)
+
+
+def _analyze_locked(src: Source, out_dir: Path, *, params: AnalyzeParams, render_video: bool, progress: bool,
+                    mcap_out: Path | None, keep: tuple[str, ...]) -> Path:
+    from groupleader.io.outputs import WriteError
+
+    meta = {"source": src.describe(), "params": to_dict(params), "total_frames": src.total_frames}
+    writer = RunWriter(out_dir, meta=meta, keep=keep)
+    renderer = None
+    if render_video:
+        from groupleader.render.annotate import VideoRenderer, run_caption
+
+        renderer = VideoRenderer(writer.work_dir / "annotated.mp4", src.fps,
+                                 caption=run_caption(params.roles.mode, writer.meta.get("params_hash")))
+    mcap_writer = None
+    if mcap_out is not None:
+        from groupleader.io.mcap_write import McapResultWriter
+
+        inside = Path(os.path.abspath(mcap_out)).is_relative_to(os.path.abspath(out_dir))
+        # a log asked for inside the run folder is part of the new run, swapped in with it
+        target = writer.work_dir / Path(os.path.abspath(mcap_out)).relative_to(os.path.abspath(out_dir)) \
+            if inside else mcap_out
+        target.parent.mkdir(parents=True, exist_ok=True)
+        mcap_writer = McapResultWriter(target)
+    bar = progress_bar(total=src.frames_to_read, desc=src.name, disable=not progress)
+    error: BaseException | None = None
+    resolved: dict = {}  # parameter values chosen at run time (hog.auto_upscale)
+    try:
+        with sigterm_as_exception():
+            for result in run(_counted(iter(src), bar), params, resolved=resolved):
+                writer.write(result)
+                if renderer is not None:
+                    renderer.write(result)
+                if mcap_writer is not None:
+                    mcap_writer.write(result)
+        if writer.frames == 0:
+            from groupleader.core.errors import ProcessingError
+
+            what = f"{src.frames_to_read} to read" if src.frames_to_read is not None else "frame count unknown"
+            raise ProcessingError(f"{src.path}: no frame was read (from frame {src.start}; {what})")
+    except (Exception, KeyboardInterrupt) as exc:
+        error = exc
+        raise
+    finally:
+        bar.close()
+        late: list[BaseException] = []  # write errors while closing
+        if renderer is not None:
+            renderer.close()
+            if renderer.error and render_video:
+                late.append(WriteError(out_dir / "annotated.mp4", renderer.error.split(": ", 1)[-1]))
+        if mcap_writer is not None:
+            try:
+                mcap_writer.close()
+            except OSError as exc:
+                late.append(WriteError(mcap_out, exc))
+        reason = None if error is None else (str(error) or error.__class__.__name__)
+        if reason is None and late:
+            reason = str(late[0])
+        extra = {"annotated_frames": renderer.frames if renderer is not None and renderer.written else
+                 (0 if renderer is not None else None), "resolved": resolved}
+        if renderer is not None:
+            extra["annotated"] = renderer.describe()
+        try:
+            writer.close(partial=error is not None or bool(late), error=reason, extra=extra)
+        except WriteError as exc:
+            late.append(exc)
+        if error is None and late:
+            raise late[0]
+    return out_dir

@@ -1,0 +1,358 @@
+"""Parameters of the role logics (``roles``: paper 4.2 and 6.6, and ours) and of groups from given
+trajectories (``tracks``). Names as in ``params.json`` and ``--set STAGE.FIELD``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from groupleader.core.params import CHOICES, _ranges, check_ranges
+
+_ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 proximity:>=0 "
+                 "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
+                 "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_forget:>=1 ours_velocity_frames:>=2 "
+                 "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
+                 "ours_speed_window:>=1 ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
+                 "ours_velocity_abs:>=0 ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
+                 "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
+                 "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
+                 "ours_max_groups:>=0 ours_recent_boxes:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
+                 "ours_front_final:>=0 ours_swap:>=0 ours_reclaim:>=0 ours_stale_link:>=0")
+_ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
+                  "sample_seconds:>=0 "
+                  "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
+                  "pair_share:0..1 pair_min_seconds:>=0 pair_close:>=0 pair_far_seconds:>=0 "
+                  "pair_wide_near:>=0 pair_wide_seconds:>=0 pair_wide_share:0..1 "
+                  "pair_learned_reach:>0 pair_learned_wide:>0 pair_learned_lag:>=0 pair_tau:0..1")
+
+CHOICES.update({'roles.mode': ('paper', 'exponential', 'ours'), 'roles.state': ('auto', 'transitory', 'stationary'), 'tracks.groups': ('logic', 'pairs', 'learned')})
+
+
+@dataclass(frozen=True)
+class RoleParams:
+    """Role logic (paper 4.2, Table 1; exponential motion 6.6)."""
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+
+    #: Which logic assigns roles: ``paper`` (Table 1), ``exponential`` (6.6) or ``ours``.
+    mode: str = "paper"
+    #: ``auto`` decides Transitory vs Stationary from the opening frames (see ``state_frames``);
+    #: ``transitory`` / ``stationary`` force it (4.2).
+    state: str = "auto"
+    #: Opening frames looked at to decide the state; their roles are decided once it is known.
+    state_frames: int = 50
+    #: A person "moving from one place to another" (4.2) has moved this many of its own box
+    #: heights over the opening frames ...
+    state_moving: float = 0.3
+    #: ... and the video is Transitory when at least this share of the people seen there moved.
+    state_moving_share: float = 0.5
+    #: Potential group members are "detection boxes significantly close to each other" (Table 1):
+    #: the gap between two boxes is at most this many box heights (Hall's social distance, up to
+    #: ~2 m for ~1.7 m people, is about 1.2 heights; we take the personal-social boundary).
+    proximity: float = 0.75
+    #: The True Member filter (4.2) accepts a box overlapping a role-assigned box "or, failing
+    #: that", one whose gap to such a box is at most this many box heights.
+    true_member_distance: float = 0.5
+    #: "A 25 frame rate sampling is applied for detection and elimination of possible false
+    #: positives" (4.2): the activeness filter runs every this many frames (0 disables).
+    activeness_window: int = 25
+    #: A box attribute (Δx, Δy, x, y, tag) counts as changed when it moves by more than this (px).
+    activeness_tolerance: float = 0.0
+    #: 6.6: "The exponential analysis is made every 50 frames".
+    exponential_window: int = 50
+    #: Vote weight exp(-(age in frames) / tau) inside a window, so recent evidence counts
+    #: exponentially more; 0 gives the plain count ("the most targeted role", 6.6).
+    exponential_tau: float = 25.0
+    # --- ``--roles ours`` (groupleader/roles/ours.py; ours). Distances and speeds are in
+    # units of the person's box height (Hall's proxemics scaled by body height); "tuned" = chosen
+    # on synthetic seeds 0-2 and the real sequences (benchmarks/README.md "Role logics compared").
+    #: Hindsight: frame t is released once frame t + latency is seen, with roles decided on all
+    #: evidence so far (paper 6.5: roles need "a while longer" of observation). 2 s at 25 fps.
+    ours_latency: int = 50
+    #: Samples kept per person and horizon (frames) of the decayed scores: bounds memory.
+    ours_history: int = 150
+    #: A person unseen this many frames is forgotten (>= latency so pending frames keep roles).
+    ours_forget: int = 150
+    #: Velocity = least-squares slope of the box centre over this many frames; HOG boxes jitter
+    #: ~5 px, which a 12-frame fit brings under 0.6 px/frame (walking here: 1.6-2.6 px/frame).
+    ours_velocity_frames: int = 12
+    #: Moving = faster than this many heights/frame (0.8 px/frame for a 200 px person; a tour's
+    #: 0.7 m/s is ~0.016 h/frame at 25 fps).
+    ours_min_speed: float = 0.004
+    #: Onset: the box centre has moved this many heights from where it was first seen (tuned).
+    ours_onset_move: float = 0.15
+    #: ... and the onset is the last sighting within this many heights of that place (HOG boxes
+    #: jitter by ~0.03 heights).
+    ours_onset_rest: float = 0.06
+    #: Two onsets within this many frames are simultaneous (the paper's Video 3: no initiator).
+    ours_onset_tie: int = 3
+    #: Frames after onset over which the early speed is measured (the cameraman's sprint, 6.4).
+    ours_speed_window: int = 15
+    #: Near: bottom-centre distance at most this many mean heights, about 1.5 m for 1.7 m people
+    #: (Hall's personal distance ends at 1.2 m; annotations/PROTOCOL.md R1 uses 1.5 m).
+    ours_near: float = 0.9
+    #: People standing still are together up to this many heights apart (Hall's social distance
+    #: reaches 2.1 m, 1.25 heights); so is a member closing in on the group (joining it).
+    ours_social: float = 1.25
+    #: ... and box heights within this ratio (people at other depths are not together).
+    ours_height_ratio: float = 1.4
+    #: Co-moving: velocity difference at most max(abs, rel x mean speed), heights/frame.
+    ours_velocity_abs: float = 0.004
+    ours_velocity_rel: float = 0.6  # tuned: 0.35 splits the PETS file (7 fps, noisy velocities)
+    #: Pair affinity = share of the last this-many common frames the two were near and co-moving.
+    ours_cohesion_window: int = 75
+    #: Affinity needed for a group link, and common frames needed before it counts.
+    ours_affinity: float = 0.4  # tuned (0.35-0.5 tried)
+    ours_min_common: int = 8
+    #: Cameraman rule (6.4), leading: onset before the group's others and an early speed this
+    #: many times different from theirs ("starts moving earlier than the leader and even faster").
+    ours_cam_speed_ratio: float = 1.25
+    #: Cameraman rule, trailing: onset this many frames after the leader's and last in line
+    #: (members here follow 4-9 frames after the guide; 12 frames = 0.5 s at 25 fps).
+    ours_cam_trail_lag: int = 12
+    #: Front-most in the walking direction by at least this many heights (PROTOCOL.md R3: a
+    #: quarter of a box height) on at least this share of the group's moving frames = leader.
+    ours_front_margin: float = 0.25
+    ours_front_share: float = 0.6
+    #: Gesticulation (paper 3.1): box motion share above this floor counts, while standing still.
+    #: Three-frame differencing already thresholds noise away; a waving forearm changes only
+    #: 0.2-3% of a person's box (synthetic scenes), so the floor is 0.
+    ours_gesture_floor: float = 0.0
+    #: The top gesturer leads a still group with at least this much summed share (decayed), and
+    #: this many times the second's.
+    ours_gesture_min: float = 0.02
+    ours_gesture_margin: float = 2.0
+    #: Hysteresis: another candidate must win this many consecutive frames to take the lead.
+    ours_leader_hold: int = 25
+    #: Groups formed and named (group id, members, a leader where the evidence supports one),
+    #: largest first; 0 = no limit (issue 14: real scenes hold several groups at once).
+    ours_max_groups: int = 0
+    #: Of those, the first this many carry leader/member in the ``roles`` column; the others'
+    #: people are non-members there (the paper's one guided group per video, 4.2, and the role
+    #: labels' rule R5) but keep their group id. Set it high to give every group its roles.
+    ours_role_groups: int = 1
+    #: Pair links with hysteresis (ours): a link forms at ``ours_affinity`` and breaks only below
+    #: this, so an affinity hovering at the threshold does not make groups flicker.
+    ours_affinity_off: float = 0.25
+    #: Two clusters of people merge into one group when at least this share of their pairs
+    #: seen together are linked (average linkage; 0 would chain them by any single link).
+    ours_group_linkage: float = 0.5
+    #: The group carrying the roles keeps them until another has been together this many
+    #: times as many frames per pair.
+    ours_primary_margin: float = 2.0
+    #: Front-most leader (R3) needs this many judged frames (1 s at 25 fps) ...
+    ours_front_chances: int = 25
+    #: ... and, once leader, keeps the candidacy while front-most on this share of them.
+    ours_front_keep: float = 0.45
+    #: Identity (ours): a track id keeps its person while its box's foot stays within this many
+    #: heights of where that person should be (last foot + velocity x frames since); a bigger
+    #: jump is the greedy matcher taking another person's box.
+    ours_jump: float = 0.6
+    #: A new (or jumped) track id continues a person unseen for at most this many frames whose
+    #: predicted foot is within ``ours_stitch`` heights: one person split into two track ids.
+    #: 25 (1 s at 25 fps). With ``ours_swap`` on, 20 keeps a trailer from taking over the
+    #: person of a leader who left that spot 21 frames before, but 22 is a cliff (benchmarks/
+    #: README.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast"), so both stay
+    #: at the values the rest was measured with.
+    ours_stitch_gap: int = 25
+    ours_stitch: float = 0.5
+    #: A track id seen on the frame before whose foot is within ``ours_same_foot`` heights of
+    #: where its person should be is held to the median height of the person's last this many
+    #: boxes, not of the whole history: a walker's boxes shrink and grow gradually (depth, HOG's
+    #: scale steps), and the lagging history split one walker into two people (ours:
+    #: benchmarks/README.md "Role stability: a box that shrinks, a box that turns back"). 0: off.
+    ours_recent_boxes: int = 12
+    ours_same_foot: float = 0.1
+    #: A track id whose box would continue its person starts a new one when the box height
+    #: differs from the person's median by more than this factor and the person's velocity over
+    #: the last ``ours_velocity_frames`` frames points back against the one over the frames
+    #: before (cosine below ``ours_turn_cos``), both walking: at a crossing or the image edge
+    #: the tracker's box slides onto someone walking the other way at another depth, while a
+    #: person who turns back keeps their height (ours: same section). 0: off.
+    ours_turn_height: float = 1.25
+    ours_turn_cos: float = -0.5
+    #: ... and, at one height, when a person lost within ``ours_stitch_gap`` frames is predicted
+    #: within this many heights of the box and walked the way the box now walks (cosine above
+    #: ``-ours_turn_cos``): two people crossing in one HOG box leave one track id, which the
+    #: tracker gives by position, not by person. The box is then that person's since she was
+    #: lost (boxes, unreleased frames and her front-most frames handed over). Ours: measured in
+    #: benchmarks/README.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast";
+    #: 0.25-0.5 give the same tables (a lost walker there is predicted 0.15-0.16 heights off), and
+    #: above ``ours_stitch`` it cannot stitch. 0: off (default): it helps only with
+    #: ``ours_stitch_gap`` 18-20, next to a cliff at 22, and with the gap at 25 it is worse than
+    #: off (same section).
+    ours_swap: float = 0.0
+    #: A track id back from a gap (or new) whose box's foot lies within this many heights of
+    #: where a person seen on the frame before should be, while that person's own track id is
+    #: missing or its box lies further than this and twice as far, continues that person: at a
+    #: crossing the tracker gave her id to the other walker's box and her box to an id coming
+    #: back from a gap (ours: TUD-Stadtmitte's trailer and the passer-by 9, benchmarks/README.md
+    #: "Role stability: every frame, one sequence at a time"). 0: off (default; see that section).
+    ours_reclaim: float = 0.0
+    #: A pair's frames before both have a velocity are not link evidence (ours: strangers
+    #: crossing near each other on a person's first frames were linked; benchmarks/README.md
+    #: "Role stability: evidence only once walking directions are known").
+    ours_wait_velocity: bool = True
+    #: Front-most is judged only on frames where at least this share of the group is in view
+    #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
+    #: by the detector says nothing about who leads; counting those frames made the second of
+    #: a pair the leader, back to the frames where the first still walked ahead of him
+    #: (benchmarks/README.md "Role stability: evidence only once walking directions are known").
+    ours_front_quorum: float = 0.67
+    #: Two people standing within ``ours_social`` of each other count as linked on that frame
+    #: (Hall's social distance: a group listening to its guide), as do people near each other
+    #: before their velocities are known (unless ``ours_wait_velocity``). False: those frames are no evidence either way, so
+    #: only walking together links; on surveillance trajectories
+    #: strangers wait side by side (ours: measured in benchmarks/README.md "Groups on
+    #: trajectories: standing people and the person tracker on video").
+    ours_standing_links: bool = True
+    #: A linked pair that keeps walking in step (velocities within the ``ours_velocity_rel``
+    #: tolerance) further apart than ``ours_near`` but within this many mean heights gives no
+    #: evidence either way on those frames, so its link holds while the pair stays in step; 0:
+    #: such frames count against the link. 2 heights (about 3.5 m) is the outer edge of Hall's
+    #: social distance (Hall 1966, "The Hidden Dimension": 1.2-3.7 m). Without it a file of visitors that
+    #: stretches behind its guide splits wherever the detector found the tail late, since the
+    #: few near frames are outweighed by the in-step frames further apart (ours: measured in
+    #: benchmarks/README.md "Role stability: a file that stretches").
+    ours_keep_apart: float = 2.0
+    #: Walking together means one depth (ours: a walker in the near lane of TUD-Campus was linked
+    #: to the far-lane pair; benchmarks/README.md "Role stability: walkers in another lane").
+    #: True: co-moving compares the image velocities at the pair's mean height, the scale of
+    #: their gap, not each at its own (at one pace the image speed grows as 1/depth, so a nearer
+    #: walker has the far pair's speed in his own heights per frame, not in theirs); and two
+    #: walkers whose depth ratio, the geometric mean of their box-height ratio and image-speed
+    #: ratio (motion parallax), exceeds ``ours_height_ratio`` are not co-moving.
+    ours_one_depth: bool = True
+    #: When the video ends (the frames still held are released), a group with nobody leading
+    #: takes as leader the one person front-most (by ``ours_front_margin``) on at least
+    #: ``ours_front_share`` of the last ``ours_cohesion_window`` frames on which all its people
+    #: were seen, at least this many such frames, with nobody else front-most on any. A group
+    #: that forms in the last frames of a clip cannot gather the ``ours_front_chances`` a
+    #: running decision waits for, and the running rule counts only frames on which the group
+    #: already existed. 8 = ``ours_min_common``, the common frames a pair link needs (ours: on
+    #: TUD-Campus HOG finds the leader on under half of the frames and the group forms in the
+    #: clip's last 4-9 frames, with 12-22 common sightings in which he walks ahead; 4-12 give
+    #: the same tables; benchmarks/README.md "Role stability: TUD-Campus under a resize").
+    #: 0: off.
+    ours_front_final: int = 8
+    #: A lone gesturer (the hard case of 4.2: only the leader detected) leads only while no
+    #: group has formed. Once a group of two or more carries the roles, someone standing apart
+    #: from it cannot be its leader, even while it has none yet (ours: TUD-Stadtmitte at every
+    #: second frame named the man standing at the shop window leader of the walking couple's
+    #: frames; benchmarks/README.md "Role stability: every second frame"). False: the lone
+    #: gesturer leads whenever no group has a leader.
+    ours_lone_needs_no_group: bool = True
+    #: A link to a person unseen for more than this many frames stops joining groups once
+    #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
+    #: one and nearer to where the person was last seen. A pair is judged only on frames where
+    #: both are seen, so without it a stranger who walked beside one of a pair for a few
+    #: seconds stays in their group for as long as HOG misses that one (``ours_forget``, 150
+    #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
+    #: frames 75-300; benchmarks/README.md "Role stability: a stranger kept in a group by a link
+    #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
+    #: pair whose partner has no other companion keeps its link: nobody seen contradicts it.
+    #: 0: off.
+    ours_stale_link: int = 25
+
+
+@dataclass(frozen=True)
+class TracksParams:
+    """``groupleader analyze-tracks``: given trajectories in, the matching-free stages (activeness
+    filter, role and group logic) run on boxes made from them (ours; no video)."""
+
+    #: Assumed standing height of a person on ground-plane input (m), the unit the role logics
+    #: measure distances in. Pheasant and Haslegrave 2006, "Bodyspace" (3rd ed.), anthropometric
+    #: tables: British adults 19-65 have mean stature about 1.75 m (men) and 1.62 m (women); 1.7 m
+    #: is about their mean, and the figure the proxemics comments in ``RoleParams`` assume.
+    body_height: float = 1.7
+    #: Ground-plane input without a homography: metres are multiplied by this to make the
+    #: pixel-like unit of the synthesised boxes (100: centimetres, so a 1.7 m person is a 170-unit
+    #: box and the pixel tolerances of the logics see about a centimetre).
+    units_per_metre: float = 100.0
+    #: Synthesised box width / height: the 64x128 HOG person window (Dalal and Triggs 2005,
+    #: "Histograms of oriented gradients for human detection") is 0.5.
+    box_aspect: float = 0.5
+    #: Fill the frames between two samples of a person by straight lines, so the logics (whose
+    #: windows count frames of a video) see every video frame; OpenTraj annotates every 6th or 10th.
+    interpolate: bool = True
+    #: ... but only across gaps of at most this many frames (a longer gap is a person who left).
+    max_gap: int = 20
+    #: Per-box motion share substitute (trajectories have no pixels): the share of a box a
+    #: rigid box shifted by d units changes, about 2 d / w (a leading and a trailing strip), capped
+    #: at 1. A box counts towards the paper's motion box (4.1) when its share is at least this.
+    motion_share: float = 0.02
+    #: Frame rate of the file's frame numbers (frames.csv time_ns, and the seconds of
+    #: ``groups=pairs``). OpenTraj: 25 for BIWI Hotel and UCY Zara01, 15 for BIWI ETH (its
+    #: 0.4 s annotation step is 6 frames).
+    fps: float = 25.0
+    #: obsmat input: the time between a person's two annotated samples; when > 0 the frame rate
+    #: is the median frame step divided by it, instead of ``fps`` (BIWI and UCY annotate every
+    #: 0.4 s, on 15 and 25 fps videos: Pellegrini et al. 2009, "You'll never walk alone", info.txt
+    #: of the ETH and Hotel sequences). ``--pedestrians`` sets 0.4 unless ``tracks.fps`` is given.
+    sample_seconds: float = 0.0
+    #: Who decides the groups: ``logic``, the role logic frame by frame; ``pairs``, each pair
+    #: judged on all its common time in the file (``groupleader.roles.ours_groups``; ours:
+    #: measured in benchmarks/README.md "Groups on trajectories: pairs in a crowd"), which then
+    #: also names the roles. ``analyze-tracks --pedestrians`` sets ``pairs``. ``learned``: as
+    #: ``pairs``, with the links of a fitted pair classifier (``pair_model`` below; ours:
+    #: measured in benchmarks/README.md "Groups on trajectories: a pair classifier learned on
+    #: other sequences", where held out it does not beat ``pairs``).
+    groups: str = "logic"
+    #: ``groups=pairs``: walking together = within this many body heights of each other
+    #: (0.88 x 1.7 m = 1.5 m, Hall's 1966 "The hidden dimension" personal distance, far phase,
+    #: 0.75-1.2 m, plus the spread of groups of 3-6 in a crowd; ours: measured in
+    #: benchmarks/README.md "Groups on trajectories: pairs in a crowd") ...
+    pair_near: float = 0.88
+    #: ... on frames on which either walks faster than this (heights/s; 0.18 x 1.7 m = 0.3 m/s,
+    #: a quarter of the 1.2-1.4 m/s of free walking, Knoblauch et al. 1996, "Field studies of
+    #: pedestrian walking speed and start-up time") ...
+    pair_walk: float = 0.18
+    #: ... with velocities differing by at most this share of their mean speed, or
+    #: ``pair_velocity_abs`` heights/s when that is more (ours: 0.5-0.8 measured alike) ...
+    pair_velocity_rel: float = 0.8
+    pair_velocity_abs: float = 0.18
+    #: ... velocities from the displacement over this many seconds (two 0.4 s annotation steps);
+    pair_velocity_window: float = 0.8
+    #: linked when together on at least this share of the common walking time (ours: measured) ...
+    pair_share: float = 0.7
+    #: ... and together for at least this many seconds (five 0.4 s samples; ours: measured) ...
+    pair_min_seconds: float = 2.0
+    #: ... or, for a pair whose median distance while together is over this many heights
+    #: (0.59 x 1.7 m = 1.0 m, inside Hall's personal distance, far phase, 0.75-1.2 m), for at
+    #: least ``pair_far_seconds`` (ours: strangers in step at 1.1-1.5 m for 2-8 s; measured in
+    #: benchmarks/README.md "Groups on trajectories: pairs in a crowd").
+    pair_close: float = 0.59
+    pair_far_seconds: float = 6.0
+    #: A wide tier for people the tiers above leave alone: a person with no link of their own
+    #: joins another person or group when, on at least ``pair_wide_share`` of the common walking
+    #: time and for ``pair_wide_seconds`` at least, one member walks within this many heights at
+    #: the velocity tolerance above; it never merges two groups of the tiers above (0 = off).
+    #: Ours: groups of 3-6 in a crowd keep 1.5-2.5 m apart while walking for 10 s and more, two
+    #: groups abreast or a stranger in their flow for that long would be merged by a wide link
+    #: between groups (measured in benchmarks/README.md "Groups on trajectories: groups that
+    #: walk apart"); 1.47 x 1.7 m = 2.5 m is past Hall's 1966 ("The hidden dimension") social
+    #: distance, close phase (1.2-2.1 m), so only the long time in step tells.
+    pair_wide_near: float = 0.0
+    pair_wide_seconds: float = 11.0
+    pair_wide_share: float = 0.7
+    #: ``groups=learned``: a logistic-regression pair classifier (``groupleader.roles.pair_model``)
+    #: on per-pair features (``groupleader.roles.pair_features``) links a pair at probability
+    #: ``pair_tau`` or more. Candidates: pairs that come within this many heights once
+    #: (1.76 x 1.7 m = 3.0 m, past Hall's 1966 "The hidden dimension" social distance, close
+    #: phase, 1.2-2.1 m; ours: ETH's spread groups keep 1.5-2.5 m, measured in
+    #: benchmarks/README.md "Groups on trajectories: groups that walk apart") ...
+    pair_learned_reach: float = 1.76
+    #: ... the wide feature's distance (heights; 2.5 m, the wide tier's, same section) ...
+    pair_learned_wide: float = 1.47
+    #: ... and the longest delay of the time-lagged direction correlation (s). Nagy, Akos, Biro
+    #: and Vicsek 2010 ("Hierarchical group dynamics in pigeon flocks", Nature) find leaders'
+    #: delays of up to about 1 s among pigeons; 2 s covers a walker one or two steps behind.
+    pair_learned_lag: float = 2.0
+    #: The model file ("" = the one shipped in the package, fitted on BIWI ETH, BIWI Hotel and
+    #: UCY Zara01; it records how) and the link threshold (0 = the one stored with the model).
+    pair_model: str = ""
+    pair_tau: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
