@@ -151,6 +151,39 @@ def test_analyze_tracks_pedestrians_writes_whole_file_groups(tmp_path):
     assert json.loads((tmp_path / "s" / "params.json").read_text())["params"]["tracks"]["groups"] == "logic"
 
 
+def test_analyze_tracks_defaults_find_both_groups_and_the_one_group_logics_say_so(tmp_path):
+    """No option: the ours logic with the passers-by preset names both walking pairs; the paper's
+    logic (kept by name) reports one group at most, and a note says so; --no-pedestrians gives
+    ours frame by frame."""
+    people = {1: _walk(0.0), 2: _walk(0.7), 3: _walk(6.0), 4: _walk(6.7)}
+    p = _obsmat(tmp_path / "obsmat.txt", people, range(1, 201, 10))
+    runner = CliRunner()
+    res = runner.invoke(cli, ["analyze-tracks", str(p), "--out", str(tmp_path / "d")])
+    assert res.exit_code == 0 and "note:" not in res.output, res.output
+    meta = json.loads((tmp_path / "d" / "params.json").read_text())["params"]
+    assert meta["roles"]["mode"] == "ours" and meta["tracks"]["groups"] == "pairs"
+    assert meta["tracks"]["sample_seconds"] == 0.4
+    with open(tmp_path / "d" / "groups.csv") as fh:
+        groups = {}
+        for r in csv.DictReader(fh):
+            groups.setdefault(r["group_id"], set()).add(r["track_id"])
+    assert sorted(map(sorted, groups.values())) == [["1", "2"], ["3", "4"]]
+    for logic in ("paper", "exponential"):
+        res = runner.invoke(cli, ["analyze-tracks", str(p), "--roles", logic, "--out", str(tmp_path / logic)])
+        assert res.exit_code == 0, res.output
+        notes = [ln for ln in res.output.splitlines() if ln.startswith("note:")]
+        assert len(notes) == 1 and f"the {logic} role logic reports at most one group" in notes[0]
+        tracks = json.loads((tmp_path / logic / "params.json").read_text())["params"]["tracks"]
+        assert tracks["groups"] == "logic" and tracks["sample_seconds"] == 0.0  # the logic as on video
+    res = runner.invoke(cli, ["analyze-tracks", str(p), "--no-pedestrians", "--out", str(tmp_path / "n")])
+    meta = json.loads((tmp_path / "n" / "params.json").read_text())["params"]
+    assert res.exit_code == 0 and meta["roles"]["mode"] == "ours" and meta["tracks"]["groups"] == "logic"
+    assert meta["roles"]["ours_near"] == RoleParams().ours_near and "note:" not in res.output
+    res = runner.invoke(cli, ["analyze-tracks", str(p), "--no-pedestrians", "--set", "roles.ours_max_groups=1",
+                              "--out", str(tmp_path / "m")])
+    assert res.exit_code == 0 and "note: roles.ours_max_groups=1" in res.output, res.output
+
+
 def test_tracks_params_ranges():
     with pytest.raises(ValueError, match="tracks.groups"):
         TracksParams(groups="nearest")

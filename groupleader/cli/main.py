@@ -191,14 +191,16 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
               help="Run folder [default: runs/<file stem>-<role logic>-<parameter hash>].")
 @click.option("--overwrite", is_flag=True,
               help="Replace a run already in the run folder (the new run swaps in whole when it ends).")
-@click.option("--roles", type=RoleLogic(), help="Role logic [default: paper].")
+@click.option("--roles", type=RoleLogic(),
+              help="Role logic [default: ours, which names every group; paper and exponential report one "
+                   "group per video, as the paper's guided group, and say so].")
 @click.option("--homography", type=click.Path(dir_okay=False), help="OpenTraj H.txt (image -> world) for obsmat input.")
-@click.option("--pedestrians", is_flag=True,
+@click.option("--pedestrians/--no-pedestrians", default=None,
               help="Groups of passers-by: each pair judged on all its common time in the file (walking "
                    "together, not standing side by side; tracks.groups=pairs; seconds from the obsmat 0.4 s "
                    "sample step, or tracks.fps when given); "
-                   "the file's ids as people. --set wins (tracks.groups=learned: links by a pair "
-                   "classifier fitted on labelled sequences).")
+                   "the file's ids as people [default: on with the ours logic, off with paper and exponential]. "
+                   "--set wins (tracks.groups=learned: links by a pair classifier fitted on labelled sequences).")
 @click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE",
               help="Override a roles.* or tracks.* parameter, e.g. --set tracks.body_height=1.75.")
 @click.option("--quiet", "-q", is_flag=True, help="No summary line (as -q of the other commands).")
@@ -212,18 +214,12 @@ def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, s
     """
     from pathlib import Path
 
-    from groupleader.pipeline.params import PEDESTRIANS
     from groupleader.pipeline.tracks import analyze_tracks as run_tracks
-    from groupleader.pipeline.tracks import tracks_params
+    from groupleader.pipeline.tracks import group_limit_note, tracks_params, trajectory_overrides
 
-    flat = _overrides(sets)
-    if pedestrians:
-        preset = {k: str(v) for k, v in PEDESTRIANS.items()}
-        if "tracks.fps" in flat:  # a frame rate given wins over the one the preset derives
-            preset.pop("tracks.sample_seconds")
-        flat = {**preset, **flat}
+    flat = trajectory_overrides(_overrides(sets), roles=roles, pedestrians=pedestrians)
     try:
-        role_params, track_params = tracks_params(flat, mode=roles or ("ours" if pedestrians else None))
+        role_params, track_params = tracks_params(flat)
     except (KeyError, ValueError, TypeError) as exc:
         raise click.BadParameter(str(exc).strip('"'), param_hint="--set") from None
     from groupleader.core.params import to_dict
@@ -235,6 +231,9 @@ def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, s
     check_not_inside([Path(p) for p in (tracks, homography) if p], out)
     if not overwrite:
         refuse_existing_run(out)
+    note = group_limit_note(role_params, track_params)
+    if note:
+        click.echo(note, err=True)
     with RunLock(out):
         summary = run_tracks(tracks, out_dir=out, roles=role_params, tracks=track_params, homography=homography)
     if not quiet:

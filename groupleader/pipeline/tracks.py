@@ -276,6 +276,45 @@ def tracks_params(overrides: dict[str, str], *, mode: str | None = None) -> tupl
     return role_params, tracks
 
 
+#: The role logics that name at most one group in a video: the paper's Table 1 knows one group
+#: ("a set of people having one leader", 4.2), and its exponential variant (6.6) keeps that.
+ONE_GROUP_LOGICS = ("paper", "exponential")
+
+
+def trajectory_overrides(sets: dict[str, str], *, roles: str | None = None,
+                         pedestrians: bool | None = None) -> dict[str, str]:
+    """The ``--set`` overrides of ``analyze-tracks`` with its defaults for trajectories added:
+    the ``ours`` logic with the passers-by preset (``params.PEDESTRIANS``: each pair judged on
+    its whole common time), which finds every group in a file, unless ``roles`` names another
+    logic (the paper's, frame by frame, as on video). ``pedestrians``: force the preset on (True)
+    or off (False); None = on exactly when the logic is ``ours``. Explicit ``sets`` win, and a
+    frame rate given (``tracks.fps``) wins over the one the preset derives from the samples."""
+    from groupleader.pipeline.params import PEDESTRIANS
+
+    mode = sets.get("roles.mode", roles or "ours")
+    flat = dict(sets)
+    if pedestrians if pedestrians is not None else mode == "ours":
+        preset = {k: str(v) for k, v in PEDESTRIANS.items()}
+        if "tracks.fps" in flat:
+            preset.pop("tracks.sample_seconds")
+        flat = {**preset, **flat}
+    flat.setdefault("roles.mode", mode)
+    return flat
+
+
+def group_limit_note(roles: RoleParams, tracks: TracksParams) -> str | None:
+    """One line when the logic in use cannot report more than one group (None otherwise):
+    groups.csv will then hold at most one group however many walk in the file."""
+    if tracks.groups != "logic":  # the whole-file pair decision names every group it links
+        return None
+    if roles.mode in ONE_GROUP_LOGICS:
+        return (f"note: the {roles.mode} role logic reports at most one group per video (the paper's one guided "
+                f"group, 4.2); for every group in the file run without --roles (ours, --pedestrians)")
+    if roles.ours_max_groups == 1:
+        return "note: roles.ours_max_groups=1 reports at most one group per video; 0 names every group"
+    return None
+
+
 def analyze_tracks(path: str | Path, *, out_dir: Path, roles: RoleParams = RoleParams(),
                    tracks: TracksParams = TracksParams(), homography: str | Path | None = None,
                    motion_share: float | None = None, logic=None) -> dict:

@@ -84,13 +84,13 @@ class OurRoles:
         self._basis_now = ""
         self._pending: deque[tuple[int, Detections, np.ndarray]] = deque()
         self._last_frame: int | None = None
-        # Identity (ours, issue 13): the matcher's track ids are mapped to persons, so a track id
+        # Identity (ours): the matcher's track ids are mapped to persons, so a track id
         # split in two (a re-detection after a gap, a jump) continues one person's evidence, and a
         # track id that jumps onto another person starts a new one.
         self._person_of: dict[int, int] = {}  # matcher track id -> person id
         self._next_person = 1
         self.linked: set[tuple[int, int]] = set()  # pairs linked now (affinity hysteresis)
-        # Group ids (issue 14): persistent, kept by the majority of members from one decision to
+        # Group ids (ours): persistent, kept by the majority of members from one decision to
         # the next; gid -> (members, last frame seen).
         self.group_of: dict[int, int] = {}
         self._groups_seen: dict[int, tuple[frozenset, int]] = {}

@@ -126,7 +126,7 @@ class RoleParams:
     #: Hysteresis: another candidate must win this many consecutive frames to take the lead.
     ours_leader_hold: int = 25
     #: Groups formed and named (group id, members, a leader where the evidence supports one),
-    #: largest first; 0 = no limit (issue 14: real scenes hold several groups at once).
+    #: largest first; 0 = no limit (real scenes hold several groups at once).
     ours_max_groups: int = 0
     #: Of those, the first this many carry leader/member in the ``roles`` column; the others'
     #: people are non-members there (the paper's one guided group per video, 4.2, and the role
