@@ -97,9 +97,9 @@ def test_mot_ids_without_roles_are_an_error_unless_a_default_row(tmp_path):
     assert sorted(set(gt.roles[gt.ids != 1].tolist())) == ["non-member"]
 
 
-def test_mot_without_roles_file(tmp_path):
-    with pytest.raises(InputError, match="roles file"):
-        read_ground_truth(_mot(tmp_path, MOT_ROWS))
+def test_mot_without_roles_file_reads_ids_and_boxes_alone(tmp_path):
+    gt = read_ground_truth(_mot(tmp_path, MOT_ROWS))
+    assert not gt.roles_known and gt.has_ids and len(gt)  # enough for the identity tables
 
 
 @pytest.mark.parametrize("rows, problem, line", [

@@ -89,8 +89,11 @@ def test_ctrl_c_says_how_many_frames_were_kept_and_where(tmp_path, monkeypatch):
 def test_mot_ground_truth_without_roles_names_the_current_option(tmp_path):
     (tmp_path / "gt.txt").write_text("1,1,10,10,50,100,1\n")
     run = _run(tmp_path / "r", "1,1,10,10,50,100,1,leader,\n", frames_processed=1)
-    result, lines = invoke("evaluate", run, "--gt", tmp_path / "gt.txt")
-    one_line(result, lines, 2, "pass --roles-file FILE")
+    result, lines = invoke("evaluate", run, "--gt", tmp_path / "gt.txt", "--table", "table2")
+    one_line(result, lines, 2, "Table 2: scores roles", "pass --roles-file FILE")
+    result, lines = invoke("evaluate", run, "--gt", tmp_path / "gt.txt", "-q")  # identity needs no roles
+    assert result.exit_code == 0 and "IDF1@0.5" in result.output
+    assert "Table 2, roles and confusion not scored:" in result.output and "pass --roles-file FILE" in result.output
 
 
 def test_a_roles_file_whose_leader_the_ground_truth_never_has_is_warned(tmp_path):

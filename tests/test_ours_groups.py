@@ -153,7 +153,7 @@ def test_analyze_tracks_pedestrians_writes_whole_file_groups(tmp_path):
 
 def test_analyze_tracks_defaults_find_both_groups_and_the_one_group_logics_say_so(tmp_path):
     """No option: the ours logic with the passers-by preset names both walking pairs; the paper's
-    logic (kept by name) reports one group at most, and a note says so; --no-pedestrians gives
+    logic (kept by name) reports one group at most, and a note says so; tracks.groups=logic gives
     ours frame by frame."""
     people = {1: _walk(0.0), 2: _walk(0.7), 3: _walk(6.0), 4: _walk(6.7)}
     p = _obsmat(tmp_path / "obsmat.txt", people, range(1, 201, 10))
@@ -175,13 +175,17 @@ def test_analyze_tracks_defaults_find_both_groups_and_the_one_group_logics_say_s
         assert len(notes) == 1 and f"the {logic} role logic reports at most one group" in notes[0]
         tracks = json.loads((tmp_path / logic / "params.json").read_text())["params"]["tracks"]
         assert tracks["groups"] == "logic" and tracks["sample_seconds"] == 0.0  # the logic as on video
-    res = runner.invoke(cli, ["analyze-tracks", str(p), "--no-pedestrians", "--out", str(tmp_path / "n")])
+    res = runner.invoke(cli, ["analyze-tracks", str(p), "--set", "tracks.groups=logic", "--out", str(tmp_path / "n")])
     meta = json.loads((tmp_path / "n" / "params.json").read_text())["params"]
     assert res.exit_code == 0 and meta["roles"]["mode"] == "ours" and meta["tracks"]["groups"] == "logic"
-    assert meta["roles"]["ours_near"] == RoleParams().ours_near and "note:" not in res.output
-    res = runner.invoke(cli, ["analyze-tracks", str(p), "--no-pedestrians", "--set", "roles.ours_max_groups=1",
-                              "--out", str(tmp_path / "m")])
+    assert "note:" not in res.output  # ours frame by frame names every group
+    res = runner.invoke(cli, ["analyze-tracks", str(p), "--set", "tracks.groups=logic", "--set",
+                              "roles.ours_max_groups=1", "--out", str(tmp_path / "m")])
     assert res.exit_code == 0 and "note: roles.ours_max_groups=1" in res.output, res.output
+    res = runner.invoke(cli, ["analyze-tracks", str(p), "--roles", "paper", "--pedestrians", "--out",
+                              str(tmp_path / "pp")])  # the preset asked for with the paper's logic: pairs decide
+    tracks = json.loads((tmp_path / "pp" / "params.json").read_text())["params"]["tracks"]
+    assert res.exit_code == 0 and tracks["groups"] == "pairs" and "note:" not in res.output
 
 
 def test_tracks_params_ranges():

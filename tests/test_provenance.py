@@ -84,8 +84,12 @@ def test_check_run_refuses_unfinished_partial_and_altered_runs(tmp_path):
     run = hand_run(tmp_path / "r")
     meta = json.loads((run / "params.json").read_text())
     assert check_run(run, meta).checked
+    outside = check_run(run, None)  # tables nobody of ours wrote: another tool's, scored as given
+    assert outside.external and outside.mode == "external" and not outside.checked and outside.problem is None
+    incoming_dir(run).mkdir()  # ... but beside a run of ours under way, an unfinished run
     with pytest.raises(InputError, match="no params.json"):
         check_run(run, None)
+    incoming_dir(run).rmdir()
     with pytest.raises(InputError, match="partial run"):
         check_run(run, {**meta, "partial": True})
     with open(run / "detections.csv", "a") as fh:
@@ -116,11 +120,13 @@ def test_evaluate_refuses_another_role_logic_and_unchecked_runs(tmp_path):
     assert res.exit_code == 2
     line = one_line(res)
     assert str(run) in line and "role logic paper" in line and "not ours" in line
-    (run / "params.json").unlink()
-    res = CliRunner().invoke(cli, base)
-    assert res.exit_code == 2 and "no params.json" in one_line(res) and "--allow-partial" in one_line(res)
-    res = CliRunner().invoke(cli, base + ["--allow-partial", "-q"])
-    assert res.exit_code == 0 and "Scored unchecked (--allow-partial): gt (no params.json" in res.output
+    (run / "params.json").unlink()  # tables with no params.json: another tool's, no --allow-partial needed
+    res = CliRunner().invoke(cli, base + ["-q"])
+    assert res.exit_code == 0, res.output
+    assert "Scored: external (tables written by another tool, no params.json" in res.output
+    assert "--allow-partial" not in res.output
+    res = CliRunner().invoke(cli, base + ["--roles", "paper"])  # nothing says which logic made them
+    assert res.exit_code == 2 and "role logic unknown" in one_line(res)
 
 
 def test_evaluate_no_run_refuses_runs_of_another_mode(tmp_path):

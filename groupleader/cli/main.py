@@ -195,12 +195,13 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
               help="Role logic [default: ours, which names every group; paper and exponential report one "
                    "group per video, as the paper's guided group, and say so].")
 @click.option("--homography", type=click.Path(dir_okay=False), help="OpenTraj H.txt (image -> world) for obsmat input.")
-@click.option("--pedestrians/--no-pedestrians", default=None,
+@click.option("--pedestrians", is_flag=True, default=None,
               help="Groups of passers-by: each pair judged on all its common time in the file (walking "
                    "together, not standing side by side; tracks.groups=pairs; seconds from the obsmat 0.4 s "
                    "sample step, or tracks.fps when given); "
-                   "the file's ids as people [default: on with the ours logic, off with paper and exponential]. "
-                   "--set wins (tracks.groups=learned: links by a pair classifier fitted on labelled sequences).")
+                   "the file's ids as people [default: on with the ours logic; give it to use it with paper or "
+                   "exponential]. --set wins (tracks.groups=logic: the ours logic frame by frame; "
+                   "tracks.groups=learned: links by a pair classifier fitted on labelled sequences).")
 @click.option("--set", "sets", multiple=True, metavar="STAGE.FIELD=VALUE",
               help="Override a roles.* or tracks.* parameter, e.g. --set tracks.body_height=1.75.")
 @click.option("--quiet", "-q", is_flag=True, help="No summary line (as -q of the other commands).")
@@ -217,7 +218,7 @@ def analyze_tracks(tracks, out_dir, overwrite, roles, homography, pedestrians, s
     from groupleader.pipeline.tracks import analyze_tracks as run_tracks
     from groupleader.pipeline.tracks import group_limit_note, tracks_params, trajectory_overrides
 
-    flat = trajectory_overrides(_overrides(sets), roles=roles, pedestrians=pedestrians)
+    flat = trajectory_overrides(_overrides(sets), roles=roles, pedestrians=pedestrians or None)
     try:
         role_params, track_params = tracks_params(flat)
     except (KeyError, ValueError, TypeError) as exc:
@@ -346,7 +347,8 @@ _PATH = click.Path(path_type=_Path)
 @click.option("--out", "old_out", cls=Renamed, new="out", type=_PATH)
 @click.option("--fast", is_flag=True, help="With --manifest: analyze with the --fast speed settings of analyze.")
 @click.option("--allow-partial", is_flag=True,
-              help="Score runs that are partial, unfinished or fail their params.json check (marked in the tables).")
+              help="Score runs of ours that are partial, unfinished or fail their params.json check (marked in the "
+                   "tables); other tools' results need no flag.")
 @click.option("--latex-label", metavar="LABEL", help="\\label of a --format latex table [default: tab:<table>].")
 @click.option("--latex-env", type=click.Choice(["table*", "table", "tabular"]), default="table*", show_default=True,
               help="--format latex: a float over both columns, one column, or the bare tabular.")
@@ -360,6 +362,12 @@ def evaluate(run_dir, gt, roles_file, manifest, runs_dir, roles_mode, no_run, io
              group_window, quiet):
     """Score a run folder against ground truth in the paper's Table 2 format (6.3), plus what
     that accuracy hides (confusion, per-role P/R/F1, misses, MOT metrics, leader tracking).
+
+    RUN_DIR is a run folder of ours, or another tool's results, scored as given with "external"
+    as their provenance: a MOTChallenge result file (frame,id,x,y,w,h,...: the detection and
+    identity tables), or a folder (or file) of tables in our detections.csv columns without a
+    params.json (a role column adds the role tables). A MOT gt.txt needs a roles file only for
+    the role tables.
 
     Predicted potential-member/unassigned boxes count as non-member; a false positive's right
     answer is non-member.
@@ -404,7 +412,8 @@ def evaluate(run_dir, gt, roles_file, manifest, runs_dir, roles_mode, no_run, io
 @click.option("--output", "-o", "out", type=_PATH, help="Write the report to this file instead of standard output.")
 @click.option("--out", "old_out", cls=Renamed, new="out", type=_PATH)
 @click.option("--allow-partial", is_flag=True,
-              help="Score runs that are partial, unfinished or fail their params.json check (marked in the tables).")
+              help="Score runs of ours that are partial, unfinished or fail their params.json check (marked in the "
+                   "tables); other tools' results need no flag.")
 @click.option("--latex-label", metavar="LABEL", help="\\label of a --format latex table [default: tab:compare].")
 @click.option("--latex-env", type=click.Choice(["table*", "table", "tabular"]), default="table*", show_default=True,
               help="--format latex: a float over both columns, one column, or the bare tabular.")
@@ -414,7 +423,9 @@ def compare(run_dirs, gt, roles_file, roles, manifest, runs_roots, labels, iou, 
     paper's Tables 2 and 3 compare the original and the exponential role logic.
 
     RUN_DIRs are run folders of one video (with --gt), or give --manifest and one --runs per
-    variant. The role logic of each variant is the one its runs were analysed with.
+    variant. The role logic of each variant is the one its runs were analysed with. Another
+    tool's results are variants too (a MOTChallenge result file, or tables without params.json;
+    see evaluate): compare them with --table mot or detection when they carry no roles.
     """
     from groupleader.pipeline.evaluate import compare_command
 

@@ -17,7 +17,9 @@ Formats (auto-detected by :func:`read_ground_truth`):
    may have several rows with disjoint frame ranges (a visitor who joins later); a row without a
    range covers the whole track. A MOT id the roles file does not cover is an error naming the
    ids, unless the roles file has a default row ``*,<role>`` (e.g. ``*,non-member``): the
-   default is opt-in so that a forgotten person is never silently scored as a non-member.
+   default is opt-in so that a forgotten person is never silently scored as a non-member. With
+   no roles file the ids and boxes are read alone, enough for the identity and detection tables;
+   the role tables then say they need one.
 3. CVAT "for video 1.1" XML: ``<track id label>`` with ``<box frame xtl ytl xbr ybr outside>``;
    the role is the ``<attribute name="role">`` of the box when present, else the track label.
    CVAT frames are 0-based and become ``frame + 1``. Boxes with ``outside="1"`` are not people,
@@ -73,6 +75,9 @@ class GroundTruth:
     roles: np.ndarray
     heading: np.ndarray
     warnings: tuple[str, ...] = ()
+    #: False for a MOT ``gt.txt`` read without a roles file: ``roles`` then holds non-member
+    #: placeholders; identity and detection can be scored, roles cannot (:data:`NO_ROLES_FILE`).
+    roles_known: bool = True
 
     def __len__(self) -> int:
         return len(self.frame)
@@ -262,16 +267,25 @@ def find_roles(gt_path: Path) -> Path | None:
     return None
 
 
+#: Why a MOT ``gt.txt`` without a roles file scores no role table.
+NO_ROLES_FILE = ("MOT ground truth needs a roles file (id,role[,first_frame,last_frame]) for the role tables: "
+                 "pass --roles-file FILE or put roles.csv beside gt.txt")
+
+
 def read_mot(path: str | Path, roles: str | Path | RoleTable | None = None) -> GroundTruth:
-    """MOT ``gt.txt`` with roles from ``roles`` (a path, a table, or None to look beside it)."""
+    """MOT ``gt.txt`` with roles from ``roles`` (a path, a table, or None to look beside it).
+    With no roles file anywhere the ids and boxes are read alone (``roles_known`` False): the
+    identity and detection tables need nothing more."""
     path = Path(path)
     if roles is None:
-        found = find_roles(path)
-        if found is None:
-            raise InputError(path, "MOT ground truth needs a roles file (id,role[,first_frame,last_frame]): "
-                             "pass --roles-file FILE or put roles.csv beside gt.txt")
-        roles = found
+        roles = find_roles(path)
+    if roles is None:
+        return _mot_rows(path, None)
     table = roles if isinstance(roles, RoleTable) else read_roles(roles)
+    return _mot_rows(path, table)
+
+
+def _mot_rows(path: Path, table: RoleTable | None) -> GroundTruth:
     labelled: set[int] = set()
     seen: set[int] = set()
     rows = []
@@ -287,7 +301,7 @@ def read_mot(path: str | Path, roles: str | Path | RoleTable | None = None) -> G
         seen.add(pid)
         if len(fields) > 6 and fields[6] and parse_number(fields[6], path, line, "conf") == 0:
             continue  # MOT16 "ignore" mark
-        role = table.lookup(pid, frame)
+        role = table.lookup(pid, frame) if table is not None else NON_MEMBER
         if role is None:
             uncovered.setdefault(pid, line)
             continue
@@ -297,6 +311,8 @@ def read_mot(path: str | Path, roles: str | Path | RoleTable | None = None) -> G
         first_line = min(uncovered.values())
         raise InputError(path, f"ids {ids} have no role in {table.path} on some frames (add rows, or a default "
                          f"row '*,non-member')", line=first_line)
+    if table is None:
+        return replace(_build(path, "mot", labelled, rows), roles_known=False)
     # A roles file of another sequence can still cover every id (a '*' row); its leader then names
     # an id the ground truth never has, and no leader is scored. Other absent ids are not a sign:
     # ground truth cut to fewer frames loses the people who come later.

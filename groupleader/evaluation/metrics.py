@@ -18,13 +18,20 @@ import pandas as pd
 from groupleader.core.errors import InputError
 from groupleader.core.types import LEADER
 from groupleader.evaluation.counting import accuracy, confusion, paper_counts, role_scores
-from groupleader.evaluation.gt import GroundTruth, sample_frames
+from groupleader.evaluation.gt import NO_ROLES_FILE, GroundTruth, sample_frames
 from groupleader.evaluation.leader import leader_scores
 from groupleader.evaluation.matching import pair_video
 from groupleader.evaluation.mot import clear_mot
 from groupleader.evaluation.params import EvalParams
-from groupleader.evaluation.run import LeaderTrack, Predictions, read_detections, read_leader
-from groupleader.io.provenance import RunProvenance, check_requested, check_run, read_params
+from groupleader.evaluation.run import (
+    LeaderTrack,
+    Predictions,
+    is_mot_result,
+    read_detections,
+    read_leader,
+    read_mot_result,
+)
+from groupleader.io.provenance import RunProvenance, check_requested, check_run, external_provenance, read_params
 
 
 @dataclass(frozen=True)
@@ -56,6 +63,9 @@ class VideoEvaluation:
     warnings: tuple[str, ...] = field(default=())
     thinning: int = 1
     provenance: RunProvenance | None = None
+    #: Why no role can be scored (a run or ground truth without roles), or None: the role
+    #: tables (Table 2, roles, confusion, compare) refuse such an evaluation and say this.
+    roles_missing: str | None = None
 
     @property
     def accuracy(self) -> float:
@@ -94,6 +104,11 @@ def _unique_track_ids(ids: np.ndarray) -> np.ndarray:
 def evaluate(pred: Predictions, gt: GroundTruth, *, params: EvalParams = EvalParams(), name: str = "",
              leader_track: LeaderTrack | None = None, total_frames: int | None = None) -> VideoEvaluation:
     """Score predictions against ground truth (see the module docstring for the frames used)."""
+    roles_missing = None
+    if not pred.roles_known:
+        roles_missing = f"{pred.path} carries no roles (ids and boxes only); the role tables need a run with roles"
+    elif not gt.roles_known:
+        roles_missing = f"{gt.path}: {NO_ROLES_FILE}"
     frames = sample_frames(gt.frames, params.sampling_rate)
     pairing = pair_video(pred.frame, pred.xywh, pred.roles, gt.frame, gt.xywh, gt.roles, frames,
                          iou_threshold=params.iou_threshold)
@@ -112,6 +127,8 @@ def evaluate(pred: Predictions, gt: GroundTruth, *, params: EvalParams = EvalPar
         "leader_found": int(len(found)),
         "leader_found_share": len(found) / len(leader_frames) if len(leader_frames) else float("nan"),
     }
+    if roles_missing:  # no leader to look for
+        detection |= {"leader_frames": 0, "leader_found": 0, "leader_found_share": float("nan")}
     warnings = list(gt.warnings)
     if (note := _mostly_missed(detection, gt.path, params.iou_threshold)) is not None:
         warnings.append(note)
@@ -138,6 +155,7 @@ def evaluate(pred: Predictions, gt: GroundTruth, *, params: EvalParams = EvalPar
         leader=leader_scores(gt, leader_track, success_steps=params.success_steps),
         warnings=tuple(warnings),
         thinning=params.sampling_rate,
+        roles_missing=roles_missing,
     )
 
 
@@ -181,17 +199,28 @@ def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = E
     ``expect_mode`` or other parameters than ``expect_params`` (see :mod:`groupleader.io.provenance`).
     """
     run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise InputError(run_dir, "not a run folder (expected the folder 'groupleader analyze' wrote)")
-    raw = read_params(run_dir)
-    provenance = check_run(run_dir, raw, allow_partial=allow_partial)
+    if is_mot_result(run_dir):  # another tracker's output, scored as given
+        if expect_mode is not None or expect_params is not None:
+            raise InputError(run_dir, "is a MOTChallenge result of another tool, not a run of ours: "
+                                      "no role logic or parameters to check")
+        ev = evaluate(read_mot_result(run_dir), gt, params=params, name=name or run_dir.stem,
+                      total_frames=total_frames)
+        return dataclasses.replace(ev, provenance=external_provenance())
+    if not run_dir.is_dir() and not (run_dir.is_file() and run_dir.suffix.lower() == ".csv"):
+        raise InputError(run_dir, "not a run folder (expected the folder 'groupleader analyze' wrote, another "
+                                  "tool's detections.csv, or a MOTChallenge result file)")
+    folder = run_dir if run_dir.is_dir() else run_dir.parent  # a table given for its run
+    raw = read_params(folder)
+    provenance = check_run(folder, raw, allow_partial=allow_partial)
     check_requested(run_dir, raw, mode=expect_mode, params=expect_params)
     meta = raw or {}
     if isinstance(meta.get("total_frames"), int) and not isinstance(meta["total_frames"], bool):
         total_frames = meta["total_frames"]
     gt, cut = _check_frames_in_run(gt, meta, run_dir, allow_partial=allow_partial)
-    ev = evaluate(read_detections(run_dir), gt, params=params, name=name or run_dir.name,
-                  leader_track=read_leader(run_dir), total_frames=total_frames)
+    # another tool's lone table has no leader track beside it that is known to belong to it
+    leader = read_leader(folder) if run_dir.is_dir() or not provenance.external else None
+    ev = evaluate(read_detections(run_dir), gt, params=params, name=name or folder.name,
+                  leader_track=leader, total_frames=total_frames)
     warnings = ev.warnings + ((f"{run_dir}: scored unchecked: {provenance.problem}",) if provenance.problem else ())
     warnings += (cut,) if cut else ()
     return dataclasses.replace(ev, provenance=provenance, warnings=warnings)

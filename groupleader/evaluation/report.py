@@ -19,6 +19,7 @@ from decimal import ROUND_HALF_UP, Decimal
 import numpy as np
 import pandas as pd
 
+from groupleader.core.errors import InputError
 from groupleader.core.types import FINAL_ROLES
 from groupleader.core.version import __version__
 from groupleader.evaluation.counting import CELLS, role_scores
@@ -78,16 +79,33 @@ def _grouped(values: dict[str, str]) -> str:
     return ", ".join(f"{v} ({', '.join(names)})" for v, names in by.items())
 
 
+def _need_roles(evals: Sequence[VideoEvaluation], what: str) -> None:
+    """A role table of evaluations without roles is refused, saying which roles are missing."""
+    missing = next((ev.roles_missing for ev in evals if ev.roles_missing), None)
+    if missing:
+        raise InputError(what, f"scores roles: {missing} (the identity and detection tables need none: "
+                               "--table mot or --table detection)")
+
+
 def provenance_line(evals: Sequence[VideoEvaluation], label: str = "") -> str:
     """'Scored: role logic paper; sampling rate 1 (every labelled frame kept); parameters 1a2b3c4d.'"""
     if not evals:
         return ""
     info = {ev.name: _prov(ev) for ev in evals}
     rate = _grouped({k: v[1] for k, v in info.items()})
+    external = [ev.name for ev in evals if ev.provenance and ev.provenance.external]
+    if len(external) == len(evals):
+        return (f"Scored{' ' + label if label else ''}: external (tables written by another tool, no params.json: "
+                f"scored as given, role logic and parameters unknown); sampling rate {rate} (every N-th labelled "
+                "frame kept).")
     line = (f"Scored{' ' + label if label else ''}: role logic {_grouped({k: v[0] for k, v in info.items()})}; "
             f"sampling rate {rate} (every N-th labelled frame kept); "
             f"parameters {_grouped({k: v[2] for k, v in info.items()})} (short hash of the analysis parameters, as params.json holds them).")
-    unchecked = [f"{ev.name} ({ev.provenance.problem})" for ev in evals if ev.provenance and not ev.provenance.checked]
+    if external:
+        line += (" External (tables written by another tool, no params.json: scored as given, role logic and "
+                 "parameters unknown): " + ", ".join(external) + ".")
+    unchecked = [f"{ev.name} ({ev.provenance.problem})" for ev in evals
+                 if ev.provenance and not ev.provenance.checked and not ev.provenance.external]
     if unchecked:
         line += " Scored unchecked (--allow-partial): " + "; ".join(unchecked) + "."
     return line
@@ -115,6 +133,7 @@ def with_provenance(table: Table, evals: Sequence[VideoEvaluation]) -> Table:
 
 def table2(evals: Sequence[VideoEvaluation]) -> Table:
     """The paper's Table 2 ("Categorization - Accuracy test") with both averages below."""
+    _need_roles(evals, "Table 2")
     rows = {}
     for ev in evals:
         c = ev.counts
@@ -200,6 +219,7 @@ def detection_table(evals: Sequence[VideoEvaluation]) -> Table:
 
 def roles_table(evals: Sequence[VideoEvaluation]) -> Table:
     """Per-role precision, recall, F1 (percent) on the sample frames."""
+    _need_roles(evals, "the roles table")
     df = _detection_frame(evals).iloc[:, 7:]
     notes = ["P/R count detection errors: a false positive predicted as r lowers r's precision, a missed person "
              "of role r lowers r's recall."]
@@ -281,6 +301,7 @@ def leader_table(evals: Sequence[VideoEvaluation]) -> Table:
 
 def confusion_table(evals: Sequence[VideoEvaluation]) -> Table:
     """Pooled true x predicted role counts; ``none`` row = false positives, column = missed."""
+    _need_roles(evals, "the confusion table")
     df = _pooled_confusion(evals) if evals else pd.DataFrame()
     df = df.copy().astype(float)
     df.index.name = "true \\ predicted"
@@ -292,7 +313,15 @@ def confusion_table(evals: Sequence[VideoEvaluation]) -> Table:
 
 
 def all_tables(evals: Sequence[VideoEvaluation]) -> list[Table]:
-    tables = [table2(evals), detection_table(evals), roles_table(evals), confusion_table(evals)]
+    """Every table that applies; without roles (another tool's tracks, ground truth without a
+    roles file) the role tables are left out and the detection table says why."""
+    missing = next((ev.roles_missing for ev in evals if ev.roles_missing), None)
+    if missing:
+        detection = detection_table(evals)
+        detection.notes.append(f"Table 2, roles and confusion not scored: {missing}.")
+        tables = [detection]
+    else:
+        tables = [table2(evals), detection_table(evals), roles_table(evals), confusion_table(evals)]
     if any(ev.mot for ev in evals):
         tables.append(mot_table(evals))
     if any(ev.leader["leader_frames"] for ev in evals):
@@ -303,6 +332,8 @@ def all_tables(evals: Sequence[VideoEvaluation]) -> list[Table]:
 def compare_table(variants: dict[str, Sequence[VideoEvaluation]]) -> Table:
     """Table 2's cells of several variants side by side per video (as Tables 2 and 3 compare),
     with both averages, and each later variant's accuracy change against the first."""
+    for evals in variants.values():
+        _need_roles(evals, "compare's Table 2 cells")
     cols = ["Detection boxes", "Leader correct", "Leader incorrect", "Member correct", "Member incorrect",
             "Accuracy (%)"]
     labels = list(variants)
@@ -539,6 +570,7 @@ def render_json(tables: Sequence[Table], evals: Sequence[VideoEvaluation] = ()) 
             ev.name: _jsonable({"role_logic": _prov(ev)[0], "parameters": _prov(ev)[2],
                                 "sampling_rate_asked": ev.thinning,
                                 "checked": bool(ev.provenance.checked) if ev.provenance else False,
+                                "external": bool(ev.provenance.external) if ev.provenance else False,
                                 "unchecked_reason": ev.provenance.problem if ev.provenance else "no run folder",
                                 "total_frames": ev.total_frames, "total_frames_known": ev.total_frames_known,
                                 "sampling_rate": ev.sampling_rate, "sample_frames": ev.sample_frames,

@@ -42,6 +42,9 @@ class Predictions:
     xywh: np.ndarray
     roles: np.ndarray
     raw_roles: np.ndarray
+    #: False for tables that carry no roles (a MOTChallenge result, a detections.csv without a
+    #: role column): ``roles`` then holds non-member placeholders no table may score.
+    roles_known: bool = True
 
     def __len__(self) -> int:
         return len(self.frame)
@@ -81,7 +84,9 @@ def read_detections(path: str | Path) -> Predictions:
     if not path.is_file():
         raise InputError(path, "detections.csv not found (is this a run folder written by 'groupleader analyze'?)")
     rows = csv_rows(path)
-    col = _header(path, rows, ("frame", "track_id", "x", "y", "w", "h", "role"))
+    # Another tool's table may carry boxes and ids only: scored for detection and identity.
+    col = _header(path, rows, ("frame", "track_id", "x", "y", "w", "h"))
+    has_roles = "role" in col
     width = len(col)
     out = []
     for line, f in rows:
@@ -94,7 +99,7 @@ def read_detections(path: str | Path) -> Predictions:
         box = [parse_number(f[col[c]], path, line, c) for c in "xywh"]
         if box[2] <= 0 or box[3] <= 0:
             raise InputError(path, f"box has non-positive size {box[2]:g}x{box[3]:g}", line=line)
-        role = f[col["role"]]
+        role = f[col["role"]] if has_roles else NON_MEMBER
         if role not in ROLES:
             raise InputError(path, f"unknown role {role!r}; expected one of {', '.join(ROLES)}", line=line)
         out.append((frame, tid, *box, role))
@@ -108,7 +113,54 @@ def read_detections(path: str | Path) -> Predictions:
         np.array([r[2:6] for r in out], dtype=float).reshape(-1, 4)[order],
         np.array([scored_role(r) for r in raw], dtype=object),
         raw,
+        roles_known=has_roles,
     )
+
+
+def is_mot_result(path: str | Path) -> bool:
+    """True for a file whose first row is MOTChallenge result numbers (``frame,id,x,y,w,h,...``,
+    6 to 10 comma-separated fields, no header): another tracker's output."""
+    path = Path(path)
+    if not path.is_file():
+        return False
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            head = next((ln.strip() for ln in fh if ln.strip() and not ln.lstrip().startswith("#")), "")
+    except (OSError, UnicodeDecodeError):
+        return False
+    fields = head.split(",")
+    try:
+        [float(v) for v in fields]
+    except ValueError:
+        return False
+    return 6 <= len(fields) <= 10
+
+
+def read_mot_result(path: str | Path) -> Predictions:
+    """A MOTChallenge result file (``frame,id,x,y,w,h,conf,x,y,z``; Milan et al. 2016, "MOT16: a
+    benchmark for multi-object tracking") as predictions without roles: ids and boxes only."""
+    path = Path(path)
+    out = []
+    for line, f in csv_rows(path):
+        if not 6 <= len(f) <= 10:
+            raise InputError(path, f"MOT result rows have 6 to 10 fields (frame,id,x,y,w,h,conf,...), got {len(f)}",
+                             line=line)
+        frame = parse_number(f[0], path, line, "frame", integer=True)
+        if frame < 1:
+            raise InputError(path, f"frame {frame} is before the first frame (frames are 1-based)", line=line)
+        tid = parse_number(f[1], path, line, "id", integer=True)
+        box = [parse_number(f[k], path, line, c) for k, c in zip(range(2, 6), "xywh")]
+        if box[2] <= 0 or box[3] <= 0:
+            raise InputError(path, f"box has non-positive size {box[2]:g}x{box[3]:g}", line=line)
+        out.append((frame, tid if tid >= 0 else -1, *box))
+    if not out:
+        raise InputError(path, "MOT result holds no rows")
+    table = np.array(out, dtype=float)
+    order = np.argsort(table[:, 0], kind="stable")
+    table = table[order]
+    n = len(table)
+    return Predictions(path, table[:, 0].astype(int), table[:, 1].astype(int), table[:, 2:6],
+                       np.full(n, NON_MEMBER, dtype=object), np.full(n, "", dtype=object), roles_known=False)
 
 
 def _flag(text: str, path: Path, line: int) -> bool:

@@ -86,6 +86,18 @@ class RunProvenance:
     params_hash: str | None
     checked: bool
     problem: str | None = None
+    #: Tables written by another tool (a MOTChallenge result file, or a folder of tables with no
+    #: params.json beside them): scored as given, nothing to check them against.
+    external: bool = False
+
+
+#: What the tables say of an external run in place of the role logic and the parameter hash.
+EXTERNAL = "external"
+
+
+def external_provenance() -> RunProvenance:
+    """The provenance of results another tool wrote."""
+    return RunProvenance(EXTERNAL, EXTERNAL, checked=False, external=True)
 
 
 def _mode_of(meta: dict) -> str | None:
@@ -102,11 +114,16 @@ def describe_run(meta: dict) -> str:
 def check_run(run_dir: str | Path, meta: dict | None, *, allow_partial: bool = False) -> RunProvenance:
     """Refuse (InputError, one line naming the folder) a run folder that is unfinished, partial,
     or whose tables do not match the hashes its ``params.json`` recorded; with ``allow_partial``
-    score it anyway and say why in the returned provenance."""
+    score it anyway and say why in the returned provenance. Tables without any ``params.json``
+    (and no unfinished run of ours beside them) are another tool's: their provenance says
+    external (:func:`external_provenance`), and they are scored as given."""
     run_dir = Path(run_dir)
     problem = None
+    if meta is None and not incoming_dir(run_dir).exists():
+        # Tables with no params.json and no run of ours under way beside them: another tool's.
+        return external_provenance()
     if meta is None:
-        problem = "no params.json (an unfinished run, or tables not written by 'groupleader analyze')"
+        problem = "no params.json (an unfinished run: its re-run has not finished)"
     elif meta.get("partial"):
         problem = f"a partial run ({meta.get('error') or 'stopped early'})"
     elif not isinstance(meta.get("tables"), dict):

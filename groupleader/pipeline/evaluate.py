@@ -83,8 +83,10 @@ def _video_name(gt_path: Path, run_dir: Path | None = None) -> str:
 
 
 def select_tables(evals: Sequence[VideoEvaluation], which: str | None, fmt: str):
-    """The tables to show: ``which`` (a key of TABLES or ``all``); default all, Table 2 for CSV."""
-    which = which or ("table2" if fmt == "csv" else "all")
+    """The tables to show: ``which`` (a key of TABLES or ``all``); default all, Table 2 for CSV
+    (all for evaluations without roles, whose role tables are left out)."""
+    roles = not any(ev.roles_missing for ev in evals)
+    which = which or ("table2" if fmt == "csv" and roles else "all")
     return all_tables(evals) if which == "all" else [_BUILDERS[which](evals)]
 
 
@@ -190,10 +192,13 @@ def _group_text(run_dir: Path, groups: Path, gt: Path | None, roles: Path | None
 
 def _sources_differ(run_dirs: Sequence[Path]) -> list[str]:
     """Variants of one video scored against one ground truth should have analysed one source."""
+    from groupleader.evaluation.run import is_mot_result
     from groupleader.io.provenance import read_params
 
     seen: dict[str, Path] = {}
     for r in run_dirs:
+        if is_mot_result(r):  # another tool's result file names no source
+            continue
         source = (read_params(r) or {}).get("source")
         where = source.get("resolved") or source.get("path") if isinstance(source, dict) else source
         if isinstance(where, str):
