@@ -5,7 +5,7 @@ TUD-Stadtmitte's opening frames (640x480) are resized (bilinear) to each size on
 time that resizing takes is measured in a separate pass over the same frames and subtracted
 ("decode aside"). Each configuration runs ``--rounds`` times, interleaved; the fastest round counts.
 
-    PYTHONPATH=. python benchmarks/resolution.py [--frames 60] [--rounds 2] [--max-side 640] [--fast]
+    PYTHONPATH=. python benchmarks/resolution.py [--frames 60] [--rounds 2] [--max-side 854] [--fast]
         [--write-4k /tmp/x/tud4k.mp4]   # also write the 4K clip (mp4v) for benchmarks/memory.py
 """
 
@@ -18,6 +18,7 @@ from pathlib import Path
 import cv2
 
 from groupleader.core.types import Frame
+from groupleader.detect.params import PipelineParams
 from groupleader.pipeline.params import FAST, AnalyzeParams
 from groupleader.pipeline.video import run
 
@@ -65,7 +66,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--rounds", type=int, default=2)
-    ap.add_argument("--max-side", type=int, default=640)
+    ap.add_argument("--max-side", type=int, default=PipelineParams().max_side, help="[default: the default's]")
     ap.add_argument("--fast", action="store_true", help="the --fast preset (params.FAST)")
     ap.add_argument("--without", action="append", default=[],
                     help="also run this size (1080p or 4K) with max_side 0, the cost before")
@@ -80,7 +81,8 @@ def main() -> None:
         return
     base = AnalyzeParams().with_overrides({**(FAST if args.fast else {}), "pipeline.track_leader": True})
     configs = [(name, size, base.with_overrides({"pipeline.max_side": args.max_side})) for name, size in SIZES.items()]
-    configs += [(f"{name} (max_side 0)", SIZES[name], base) for name in args.without]
+    configs += [(f"{name} (max_side 0)", SIZES[name], base.with_overrides({"pipeline.max_side": 0}))
+                for name in args.without]
     best: dict[str, tuple[float, float, dict]] = {}
     for _ in range(args.rounds):
         for name, size, params in configs:

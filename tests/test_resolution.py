@@ -66,7 +66,9 @@ def test_boxes_of_a_3x_clip_are_3x(runs):
     np.testing.assert_allclose(head_b, 3 * head_a, atol=0.002)
     meta = json.loads((b / "params.json").read_text())
     assert meta["resolved"]["pipeline.scale"] == 3.0 and meta["resolved"]["pipeline.analysed_size"] == [640, 480]
-    assert "pipeline.scale" not in json.loads((a / "params.json").read_text())["resolved"]
+    small = json.loads((a / "params.json").read_text())
+    assert small["params"]["pipeline"]["max_side"] == 854  # the default: a 640x480 frame is analysed as it is
+    assert small["resolved"]["pipeline.scale"] == 1.0 and small["resolved"]["pipeline.analysed_size"] == [640, 480]
 
 
 def test_reduced_size_keeps_aspect_and_small_frames():

@@ -136,6 +136,11 @@ def analyze(source, out_dir, overwrite, roles, state, start, end, topic, fps, se
     frames.csv (each frame's time), detections.csv (boxes, ids, roles), motion.csv, leader.csv
     (tracker box, heading), params.json (every parameter, the source, the version) and
     annotated.mp4 (README.md explains its colours; `groupleader render` draws single frames).
+
+    Frames longer than 854 px on a side are analysed reduced to 854 (people larger than the
+    detector needs; pipeline.max_side, recorded in params.json) and every output is in input
+    pixels. The paper's method saw whole frames: --set pipeline.max_side=0 analyses them so (for
+    a faithful --roles paper run on large input, or people under ~15 % of the frame height).
     """
     import time
     from pathlib import Path

@@ -221,9 +221,14 @@ class PipelineParams:
     detect_regions: str = "frame"
     #: Working resolution: frames whose longer side exceeds this (px) are reduced to it once, right
     #: after decode, and every output is mapped back to input pixels (``groupleader.detect.resolution``);
-    #: 0 = off. Ours: the paper's test videos are VGA-class, where its HOG finds the visitors, so
-    #: 640-960 keeps people within the detector's window sizes at a fraction of a 4K frame's cost.
-    max_side: int = 0
+    #: 0 = off (full frames, as the paper). Ours: the paper's test videos are VGA-class, where its
+    #: HOG finds the visitors; 854 is the width of 480-row 16:9 video, so widescreen input keeps the
+    #: 480 rows of the footage the detector was tuned on (benchmarks/README.md "HOG tuning": the four
+    #: labelled sequences, 640x480 and 768x576, which it leaves unchanged), and HOG at ``upscale``
+    #: there still finds people from about 68 of those rows (the 102 px person of its 128 px window
+    #: over 1.5). Measured: 1080p --fast at 1.41-1.55x the cost of a 640x480 frame (6.5-7.6x at
+    #: full size), 4K peak 398 MiB (1.2-1.8 GB); benchmarks/README.md "Large input".
+    max_side: int = 854
     #: Threads running HOG on frames in flight (OpenCV releases the GIL). Results are consumed in
     #: frame order, so they do not depend on this; 0 = HOG in the calling thread.
     hog_threads: int = 2
