@@ -187,7 +187,14 @@ def _group_text(run_dir: Path, groups: Path, gt: Path | None, roles: Path | None
         notes.append(note)
     if window:
         notes.append(f"scored per window of {window} frames, counts pooled over {score.spans} windows")
-    return render([group_table([score], notes=notes)], fmt, decimals=decimals)
+    from groupleader.io.provenance import describe_run, read_params
+
+    table = group_table([score], notes=notes)
+    meta = read_params(run_dir)
+    table.provenance = (f"Scored: {describe_run(meta)}." if meta is not None else
+                        "Scored: external (tables written by another tool, no params.json: scored as given, role "
+                        "logic and parameters unknown).")
+    return render([table], fmt, decimals=decimals)
 
 
 def _sources_differ(run_dirs: Sequence[Path]) -> list[str]:
