@@ -181,6 +181,8 @@ def test_evaluate_groups_alone_scores_only_whole_runs_of_the_logic_asked_for(tmp
     args = ["evaluate", str(run), "--groups", str(truth), "--format", "csv"]
     res = CliRunner().invoke(cli, args)
     assert res.exit_code == 0, res.output  # another tool's tables: scored as given
+    res = CliRunner().invoke(cli, args[:-2])  # the text table states where the groups came from
+    assert res.exit_code == 0 and "Scored: external (tables written by another tool" in res.output
     res = CliRunner().invoke(cli, args + ["--roles", "paper"])
     assert res.exit_code == 2 and "role logic unknown" in res.output  # nothing vouches for the logic
     seal_run(run, {"source": "hand-made", "total_frames": 1, "params": {"roles": {"mode": "paper"}}})
