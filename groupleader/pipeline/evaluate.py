@@ -83,8 +83,10 @@ def _video_name(gt_path: Path, run_dir: Path | None = None) -> str:
 
 
 def select_tables(evals: Sequence[VideoEvaluation], which: str | None, fmt: str):
-    """The tables to show: ``which`` (a key of TABLES or ``all``); default all, Table 2 for CSV."""
-    which = which or ("table2" if fmt == "csv" else "all")
+    """The tables to show: ``which`` (a key of TABLES or ``all``); default all, Table 2 for CSV
+    (all for evaluations without roles, whose role tables are left out)."""
+    roles = not any(ev.roles_missing for ev in evals)
+    which = which or ("table2" if fmt == "csv" and roles else "all")
     return all_tables(evals) if which == "all" else [_BUILDERS[which](evals)]
 
 
@@ -185,15 +187,25 @@ def _group_text(run_dir: Path, groups: Path, gt: Path | None, roles: Path | None
         notes.append(note)
     if window:
         notes.append(f"scored per window of {window} frames, counts pooled over {score.spans} windows")
-    return render([group_table([score], notes=notes)], fmt, decimals=decimals)
+    from groupleader.io.provenance import describe_run, read_params
+
+    table = group_table([score], notes=notes)
+    meta = read_params(run_dir)
+    table.provenance = (f"Scored: {describe_run(meta)}." if meta is not None else
+                        "Scored: external (tables written by another tool, no params.json: scored as given, role "
+                        "logic and parameters unknown).")
+    return render([table], fmt, decimals=decimals)
 
 
 def _sources_differ(run_dirs: Sequence[Path]) -> list[str]:
     """Variants of one video scored against one ground truth should have analysed one source."""
+    from groupleader.evaluation.run import is_mot_result
     from groupleader.io.provenance import read_params
 
     seen: dict[str, Path] = {}
     for r in run_dirs:
+        if is_mot_result(r):  # another tool's result file names no source
+            continue
         source = (read_params(r) or {}).get("source")
         where = source.get("resolved") or source.get("path") if isinstance(source, dict) else source
         if isinstance(where, str):
