@@ -37,7 +37,7 @@ from groups import DATA, FPS, SEQUENCES, partition_scores
 
 from groupleader.evaluation.groups import read_true_groups
 from groupleader.pipeline.tracks import interpolate, read_trajectories
-from groupleader.roles.ours_groups import PairLink
+from groupleader.roles.pair_evidence import PairLink
 from groupleader.roles.pair_features import FEATURES, pair_features, settings
 from groupleader.roles.pair_model import SHIPPED, fit
 from groupleader.roles.params import TracksParams

@@ -32,7 +32,8 @@ from groups import DATA, FPS, SEQUENCES, partition_scores
 
 from groupleader.evaluation.groups import read_true_groups
 from groupleader.pipeline.tracks import interpolate, read_trajectories
-from groupleader.roles.ours_groups import PairLink, pair_links
+from groupleader.roles.ours_groups import pair_links
+from groupleader.roles.pair_evidence import PairLink
 from groupleader.roles.params import TracksParams
 
 WIDE = {"pair_wide_near": 1.47, "pair_wide_seconds": 11.0, "pair_wide_share": 0.7}

@@ -11,15 +11,14 @@ from click.testing import CliRunner
 
 from groupleader.cli.main import cli
 from groupleader.roles.ours_groups import (
-    PairLink,
     components,
     decide,
     front_leader,
     judge,
     judge_wide,
     pair_links,
-    velocities,
 )
+from groupleader.roles.pair_evidence import PairLink, velocities
 from groupleader.roles.params import RoleParams, TracksParams
 
 H = 170.0  # a 1.7 m person in the 100-units-per-metre boxes of obsmat input

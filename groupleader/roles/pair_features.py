@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groupleader.roles.ours_groups import candidate_pairs, evidence_tracks, in_step
+from groupleader.roles.pair_evidence import candidate_pairs, evidence_tracks, in_step
 from groupleader.roles.params import TracksParams
 
 #: Feature names, in the order of :attr:`PairFeatures.x`'s columns.

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from groupleader.roles.pair_features import FEATURES
+from groupleader.roles.pair_evidence import PairLink
+from groupleader.roles.pair_features import FEATURES, pair_features, settings
 
 #: The model ``tracks.groups=learned`` uses unless ``tracks.pair_model`` names another file.
 SHIPPED = Path(__file__).with_name("pair_model.json")
@@ -93,12 +94,9 @@ def load(path: str | Path = SHIPPED) -> PairModel:
 
 def learned_links(frame: np.ndarray, ids: np.ndarray, xywh: np.ndarray, *, fps: float, params) -> tuple[list, dict]:
     """``tracks.groups=learned``: the candidate pairs the model links (as
-    :class:`groupleader.roles.ours_groups.PairLink`, ``together`` their seconds walking together)
+    :class:`groupleader.roles.pair_evidence.PairLink`, ``together`` their seconds walking together)
     and the tracks; the model is ``params.pair_model`` or the shipped one, and must have been
     fitted with the feature settings of ``params``."""
-    from groupleader.roles.ours_groups import PairLink
-    from groupleader.roles.pair_features import pair_features, settings
-
     path = params.pair_model or SHIPPED
     model = load(path)
     wanted = settings(params)

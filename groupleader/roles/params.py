@@ -64,7 +64,7 @@ class RoleParams:
     #: Vote weight exp(-(age in frames) / tau) inside a window, so recent evidence counts
     #: exponentially more; 0 gives the plain count ("the most targeted role", 6.6).
     exponential_tau: float = 25.0
-    # --- ``--roles ours`` (groupleader/roles/ours.py; ours). Distances and speeds are in
+    # --- ``--roles ours`` (groupleader/roles/ours.py and its parts ours_*.py; ours). Distances and speeds are in
     # units of the person's box height (Hall's proxemics scaled by body height); "tuned" = chosen
     # on synthetic seeds 0-2 and the real sequences (benchmarks/README.md "Role logics compared").
     #: Hindsight: frame t is released once frame t + latency is seen, with roles decided on all

@@ -1,0 +1,164 @@
+"""The leader of a group (``--roles ours``): initiator, else front-most, else top gesturer, with
+hysteresis (``ours_leader_hold``), and a last look back when the video ends (``ours_front_final``).
+
+A part of :class:`groupleader.roles.ours.OurRoles`, which holds the state (``tracks``,
+``group_of``, ``group_leader``, ``_challenge``, ``_basis``).
+"""
+
+from __future__ import annotations
+
+import statistics
+
+import numpy as np
+
+from groupleader.core.types import LEADER, MEMBER
+from groupleader.roles.ours_tracks import TrackEvidence
+
+
+class LeaderChoice:
+    """The leader of each group (module docstring); a part of OurRoles."""
+
+    def _final_leaders(self) -> None:
+        """At the end of the video, each group with nobody leading takes the leader its last
+        frames show in hindsight (:meth:`_front_in_hindsight`), if they show one: no more frames
+        will come to complete the ``ours_front_chances`` a running decision waits for."""
+        cores: dict[int, list[int]] = {}
+        for t, gid in self.group_of.items():
+            cores.setdefault(gid, []).append(t)
+        for gid, core in sorted(cores.items()):
+            leader = None if gid in self.group_leader else self._front_in_hindsight(core)
+            if leader is None:
+                continue
+            self.group_leader[gid] = leader
+            if self.roles.get(leader) == MEMBER:  # a group that carries the roles
+                self.roles[leader] = LEADER
+            self.leaders = sorted(set(self.leaders) | {leader})
+
+    def _front_in_hindsight(self, core: list[int]) -> int | None:
+        """The one person front-most (by ``ours_front_margin``, in the group's walking direction
+        now) on at least ``ours_front_share`` of the last ``ours_cohesion_window`` frames on
+        which all of ``core`` were seen, at least ``ours_front_final`` of them, with nobody else
+        front-most on any; else None. The running front rule only counts frames on which the
+        group already existed and everyone's velocity was known; looking back, every common
+        sighting of the window counts."""
+        evs = [self.tracks[t] for t in core]
+        d = unit_mean([ev.velocity / ev.height for ev in evs if ev.moving()], len(evs))
+        if d is None:
+            return None
+        since = (self._last_frame or 0) - self.p.ours_cohesion_window
+        feet = [{int(r[0]): np.array((r[3], r[4])) for r in ev.buf if r[0] > since} for ev in evs]
+        common = sorted(set.intersection(*(set(f) for f in feet)))
+        if len(common) < max(1, self.p.ours_front_final):
+            return None
+        scale = float(statistics.median([ev.height for ev in evs]))  # one scale, as in _score_front
+        wins: dict[int, int] = {}
+        for frame in common:
+            proj = sorted(((float(f[frame] @ d) / scale, ev.tid) for f, ev in zip(feet, evs)), reverse=True)
+            if proj[0][0] - proj[1][0] >= self.p.ours_front_margin:
+                wins[proj[0][1]] = wins.get(proj[0][1], 0) + 1
+        if len(wins) != 1:
+            return None
+        ((leader, won),) = wins.items()
+        return leader if won >= self.p.ours_front_share * len(common) else None
+
+    def _direction(self, core: list[int], frame: int) -> np.ndarray | None:
+        """Unit walking direction of the group's people moving on ``frame``, or None."""
+        vs = [self.tracks[t].velocity / self.tracks[t].height for t in core
+              if self.tracks[t].last_seen == frame and self.tracks[t].moving()]
+        return unit_mean(vs, sum(self.tracks[t].last_seen == frame for t in core))
+
+    def _score_front(self, core: list[int], frame: int) -> None:
+        """The front-most present member (by ``ours_front_margin`` heights) wins this frame."""
+        d = self._direction(core, frame)
+        here = [t for t in core if self.tracks[t].last_seen == frame]
+        if d is None or len(here) < 2 or len(here) < self.p.ours_front_quorum * len(core):
+            return
+        # One scale for everyone: dividing each foot by its own height would turn a few pixels
+        # of HOG box-size jitter into a lead of many heights far from the image origin.
+        scale = float(statistics.median([self.tracks[t].height for t in here]))
+        proj = sorted(((float(self.tracks[t].foot @ d) / scale, t) for t in here), reverse=True)
+        for _, t in proj:
+            self.tracks[t].front_chances += 1.0
+        if proj[0][0] - proj[1][0] >= self.p.ours_front_margin:
+            self.tracks[proj[0][1]].front_wins += 1.0
+
+    def _incumbent(self, gid: int, core: list[int]) -> int | None:
+        """The group's leader so far: its own, else a leader of the last decision now in it."""
+        t = self.group_leader.get(gid)
+        if t in core:
+            return t
+        return next((t for t in self.leaders if t in core), None)
+
+    def _candidate(self, core: list[int], gid: int) -> int | None:
+        cand, self._basis_now = self._candidate_basis(core, self._incumbent(gid, core))
+        return cand
+
+    def _candidate_basis(self, core: list[int], incumbent: int | None = None) -> tuple[int | None, str]:
+        """The leader the evidence points to now (initiator, front-most, top gesturer) or None.
+
+        Front-most needs ``ours_front_chances`` judged frames; a front-most incumbent stays the
+        candidate while their share is at least ``ours_front_keep`` and nobody else reaches
+        ``ours_front_share`` (hysteresis: a share wobbling about one threshold does not flip)."""
+        evs = [self.tracks[t] for t in core]
+        walked = [ev for ev in evs if ev.onset is not None]
+        if 2 * len(walked) >= len(evs):
+            known = sorted((ev.onset, ev.tid) for ev in walked if not ev.censored)
+            if len(known) >= 2 and known[1][0] - known[0][0] >= self.p.ours_onset_tie:
+                return known[0][1], "initiator"
+            need = max(self.p.ours_min_common, self.p.ours_front_chances)
+            fronts = sorted(((ev.front_wins / ev.front_chances, ev.tid) for ev in evs
+                             if ev.front_chances >= need), reverse=True)
+            if fronts and fronts[0][0] >= self.p.ours_front_share:
+                return fronts[0][1], "front"
+            share = dict((t, v) for v, t in fronts)
+            if incumbent is not None and share.get(incumbent, 0.0) >= self.p.ours_front_keep:
+                return incumbent, "front"
+        return self._gesturer(evs), "gesture"
+
+    def _gesturer(self, evs: list[TrackEvidence]) -> int | None:
+        """The one who gesticulates the most (3.1) among those who never walked, or None."""
+        gest = sorted(((ev.gesture, ev.tid) for ev in evs if ev.onset is None), reverse=True)
+        if not gest:
+            return None
+        top, second = gest[0][0], (gest[1][0] if len(gest) > 1 else 0.0)
+        if top >= self.p.ours_gesture_min and top >= self.p.ours_gesture_margin * second:
+            return gest[0][1]
+        return None
+
+    def _sticky(self, gid: int, candidate: int | None, core: list[int]) -> int | None:
+        """Hysteresis: the incumbent keeps the lead until another answer (a challenger, or
+        nobody) has won ``ours_leader_hold`` consecutive decisions; one box, one frame or one
+        wobbling share cannot flip it. An initiator (4.2: the leader "initiates the movement")
+        is not dropped for nobody."""
+        incumbent = self._incumbent(gid, core)
+        if incumbent is not None and self._basis.get(incumbent) == "gesture" and self.tracks[incumbent].onset is not None:
+            incumbent = None  # the "gesture" was the first steps of a walk: no claim left
+        if incumbent is None:
+            self._challenge.pop(gid, None)
+            if candidate is not None:
+                self._basis[candidate] = self._basis_now
+            return candidate
+        if candidate == incumbent:
+            self._challenge.pop(gid, None)
+            return incumbent
+        if candidate is None and self._basis.get(incumbent) == "initiator":
+            return incumbent
+        who, wins = self._challenge.get(gid, (candidate, 0))
+        wins = wins + 1 if who == candidate else 1
+        if wins >= self.p.ours_leader_hold:
+            self._challenge.pop(gid, None)
+            if candidate is not None:
+                self._basis[candidate] = self._basis_now
+            return candidate
+        self._challenge[gid] = (candidate, wins)
+        return incumbent
+
+
+def unit_mean(vs: list[np.ndarray], present: int) -> np.ndarray | None:
+    """Unit mean of the velocities ``vs`` (each (2,)) of the movers among ``present`` people;
+    None when fewer than half of them move."""
+    if not vs or 2 * len(vs) < present:
+        return None
+    v = np.mean(vs, axis=0)
+    n = float(np.hypot(*v))
+    return v / n if n > 0 else None

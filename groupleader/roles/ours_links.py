@@ -1,0 +1,120 @@
+"""Pair evidence and links (``--roles ours``): whether two people are together now.
+
+A pair is linked on a frame when near and co-moving at one depth (``ours_near``,
+``ours_velocity_rel``, ``ours_one_depth``); its affinity is the share of its last
+``ours_cohesion_window`` common frames linked, with hysteresis (``ours_affinity``,
+``ours_affinity_off``). A part of :class:`groupleader.roles.ours.OurRoles`, which holds the
+pair state (``pairs``, ``linked``, ``tally``, ``near``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from groupleader.roles.ours_tracks import TrackEvidence
+
+
+class PairLinks:
+    """Pair evidence, affinity and links (module docstring); a part of OurRoles."""
+
+    def _gap(self, a: TrackEvidence, b: TrackEvidence) -> float:
+        """Distance between the two feet now, in mean heights; inf when the heights differ by more
+        than ``ours_height_ratio`` (another depth)."""
+        ha, hb = a.height, b.height
+        if max(ha, hb) > self.p.ours_height_ratio * min(ha, hb):
+            return float("inf")
+        return float(np.hypot(*(b.foot - a.foot))) / (0.5 * (ha + hb))
+
+    def _linked_now(self, a: TrackEvidence, b: TrackEvidence, dist: float) -> int | None:
+        """1 when the two, ``dist`` apart (:meth:`_gap`), are near and co-moving on this frame (both
+        were just added); None when the frame is no evidence: a velocity still unknown
+        (``ours_wait_velocity``), both standing with ``ours_standing_links`` off, or a linked pair
+        walking in step further apart than ``ours_near`` (up to ``ours_keep_apart``)."""
+        key = (min(a.tid, b.tid), max(a.tid, b.tid))
+        keep = self.p.ours_keep_apart if key in self.linked else 0.0
+        if dist > max(self.p.ours_near, self.p.ours_social, keep):
+            return 0
+        if a.velocity is None or b.velocity is None:
+            # Two strangers crossing are near for a few frames before either has a velocity;
+            # counting those frames as links made them a group for the next window.
+            if self.p.ours_wait_velocity or not self.p.ours_standing_links:
+                return None
+            return int(dist <= self.p.ours_near)
+        if not a.moving() and not b.moving():
+            return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
+        if self.p.ours_one_depth:  # one scale for the pair, as in the gap: one depth, one image velocity
+            scale = 0.5 * (a.height + b.height)
+            va, vb = a.velocity / scale, b.velocity / scale
+        else:
+            va, vb = a.velocity / a.height, b.velocity / b.height
+        tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
+        # In step: co-moving at one depth (a walker in another lane can match the pair's pace).
+        in_step = np.hypot(*(va - vb)) <= tol and self._one_depth(a, b)
+        if dist <= self.p.ours_near and in_step:
+            return 1
+        if in_step and dist <= keep and a.moving() and b.moving():
+            return None  # a linked pair in step, further apart: a file stretching, not parting
+        # Already together and closing in (a visitor stepping up to the guide) keeps the link.
+        return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
+
+    def _one_depth(self, a: TrackEvidence, b: TrackEvidence) -> bool:
+        """False when ``ours_one_depth`` and two walkers are at depths more than
+        ``ours_height_ratio`` apart by the geometric mean of two estimates of their depth ratio:
+        the box heights (one stature: height ~ 1/depth) and the image speeds (one walking pace:
+        image speed ~ 1/depth, motion parallax). The speeds come from the box centres alone, so
+        they still tell depths apart when HOG sizes one box wrongly (a box on two people)."""
+        if not self.p.ours_one_depth or not (a.moving() and b.moving()):
+            return True
+        speeds = float(np.hypot(*a.velocity)) / max(float(np.hypot(*b.velocity)), 1e-9)
+        ratio = float(np.sqrt(a.height / b.height * speeds))
+        return max(ratio, 1.0 / ratio) <= self.p.ours_height_ratio
+
+    def affinity(self, a: int, b: int) -> float:
+        """Share of the pair's last common frames linked; 0 before ``ours_min_common`` of them."""
+        flags = self.pairs.get((min(a, b), max(a, b)))
+        if not flags or len(flags) < self.p.ours_min_common:
+            return 0.0
+        return sum(flags) / len(flags)  # 0/1 flags: the same value as np.mean, without its cost per call
+
+    def _contradicted_links(self) -> set[tuple[int, int]]:
+        """Links (a, p) that no longer join groups (``ours_stale_link``): p unseen for more than
+        that many frames, a seen now, and another companion q linked to p seen now, further than
+        ``ours_keep_apart`` from a and nearer than a to p's last foot. The link itself is kept:
+        p seen again is judged afresh."""
+        stale = self.p.ours_stale_link
+        if stale <= 0 or not self.linked:
+            return set()
+        now = self._last_frame or 0
+        seen = {t for t, ev in self.tracks.items() if ev.last_seen == now}
+        out = set()
+        for key in self.linked:
+            for a, p in (key, key[::-1]):
+                if a not in seen or p in seen or self.tracks[p].last_seen >= now - stale:
+                    continue
+                # Of two companions that have parted, the one nearer to where p was last seen
+                # keeps p: the one who walked off is the one the missing evidence would contradict.
+                where = self.tracks[p].foot
+                mine = float(np.hypot(*(self.tracks[a].foot - where)))
+                if any((min(p, q), max(p, q)) in self.linked
+                       and self._gap(self.tracks[a], self.tracks[q]) > self.p.ours_keep_apart
+                       and float(np.hypot(*(self.tracks[q].foot - where))) < mine
+                       for q in seen if q != a):
+                    out.add(key)
+        return out
+
+    def weight(self, group: list[int]) -> float:
+        """Frames the group has been together: linked frames summed over its pairs, not decayed
+        (the labels' R5 picks, between groups of one size, the one together for more frames)."""
+        return sum(self.tally.get((a, b), 0.0) for i, a in enumerate(group) for b in group[i + 1:])
+
+    def _update_links(self) -> None:
+        """Hysteresis on pair links: a pair links at affinity >= ``ours_affinity`` and unlinks
+        only below ``ours_affinity_off``, so an affinity near the threshold does not make the
+        group (and everyone's role) flicker."""
+        for key in self.pairs:
+            a = self.affinity(*key)
+            if key in self.linked:
+                if a < self.p.ours_affinity_off:
+                    self.linked.discard(key)
+            elif a >= self.p.ours_affinity:
+                self.linked.add(key)
