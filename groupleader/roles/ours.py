@@ -89,6 +89,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         # split in two (a re-detection after a gap, a jump) continues one person's evidence, and a
         # track id that jumps onto another person starts a new one.
         self._person_of: dict[int, int] = {}  # matcher track id -> person id
+        self._carried_since: dict[int, int] = {}  # matcher track id -> first frame it carried that person
         self._next_person = 1
         self.linked: set[tuple[int, int]] = set()  # pairs linked now (affinity hysteresis)
         # Group ids (issue 14): persistent, kept by the majority of members from one decision to
@@ -177,6 +178,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         if gone:
             dead_people = set(gone)
             self._person_of = {t: p for t, p in self._person_of.items() if p not in dead_people}
+            self._carried_since = {t: f for t, f in self._carried_since.items() if t in self._person_of}
             self.linked = {k for k in self.linked if k[0] not in dead_people and k[1] not in dead_people}
             for t in gone:
                 self.group_of.pop(t, None)

@@ -21,7 +21,8 @@ from groupleader.roles.ours_tracks import TrackEvidence, slope
 class PersonIdentity:
     """Person ids over the matcher's track ids (module docstring); a part of OurRoles."""
 
-    def _predicted_gap(self, ev: TrackEvidence, box: np.ndarray, frame: int, *, own: bool = False) -> float:
+    def _predicted_gap(self, ev: TrackEvidence, box: np.ndarray, frame: int, *, own: bool = False,
+                       carried: int = 0) -> float:
         """Distance (heights) from where ``ev`` should be on ``frame`` to the foot of ``box`` (4,);
         inf when the heights differ by more than ``ours_height_ratio``.
 
@@ -35,8 +36,16 @@ class PersonIdentity:
         gap = float(np.hypot(*(foot - expect))) / max(ev.height, 1.0)
         ref = ev.height
         n = self.p.ours_recent_boxes
-        if own and n > 0 and len(ev.buf) > n and frame - ev.last_seen <= 1 and gap <= self.p.ours_same_foot:
-            ref = ev.recent_height(n)
+        if own and frame - ev.last_seen <= 1 and gap <= self.p.ours_same_foot:
+            if self.p.ours_foot_identity and carried >= self.p.ours_min_common:
+                # On a ground plane the foot's image row fixes the depth: the same foot under
+                # another height is HOG sizing one body differently (a partial body found at
+                # another pyramid level), not another person, and one such box must not split
+                # a person's evidence in two. Only once the track id has carried the person
+                # for ``ours_min_common`` frames: a stitch just made is still on trial.
+                return gap
+            if n > 0 and len(ev.buf) > n:
+                ref = ev.recent_height(n)
         if max(h, ref) > self.p.ours_height_ratio * min(h, ref):
             return float("inf")
         return gap
@@ -170,12 +179,14 @@ class PersonIdentity:
             taken.add(pid)
         for k, tid in enumerate(tids.tolist()):
             if k in reclaimed:
-                self._person_of[int(tid)] = int(out[k])
+                self._carry(int(tid), int(out[k]), frame)
                 continue
             pid = self._person_of.get(tid)
             ev = self.tracks.get(pid) if pid is not None else None
             swap = None
-            if ev is not None and pid not in taken and self._predicted_gap(ev, boxes[k], frame, own=True) <= self.p.ours_jump:
+            carried = frame - self._carried_since.get(int(tid), frame)
+            if (ev is not None and pid not in taken
+                    and self._predicted_gap(ev, boxes[k], frame, own=True, carried=carried) <= self.p.ours_jump):
                 turned, swap = self._turned_back(ev, frame, boxes[k], present)
                 if not turned:
                     out[k] = pid
@@ -204,8 +215,14 @@ class PersonIdentity:
             if out[k] < 0:
                 out[k] = self._next_person
                 self._next_person += 1
-            self._person_of[int(tids[k])] = int(out[k])
+            self._carry(int(tids[k]), int(out[k]), frame)
         return out
+
+    def _carry(self, tid: int, pid: int, frame: int) -> None:
+        """Track id ``tid`` carries person ``pid`` from ``frame`` on (since then, if it did not already)."""
+        if self._person_of.get(tid) != pid:
+            self._carried_since[tid] = frame
+        self._person_of[tid] = pid
 
     def _reclaims(self, frame: int, tids: np.ndarray, boxes: np.ndarray) -> dict[int, int]:
         """Box index -> person seen on the frame before whom that box continues although its
