@@ -134,7 +134,10 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
     def _observe(self, frame: int, dets: Detections) -> np.ndarray:
         """Add the frame's evidence; returns (N,) person ids of the detections (-1: no track)."""
         self._last_frame = frame
-        keep = dets.track_ids >= 0
+        # The frame's boxes in the order of their track ids, not the order they came in: who is
+        # who (and so every tie broken by a person id) must not depend on the detector's order.
+        keep = np.flatnonzero(dets.track_ids >= 0)
+        keep = keep[np.argsort(dets.track_ids[keep], kind="stable")]
         persons = np.full(len(dets), -1, int)
         persons[keep] = self._identify(frame, dets.track_ids[keep].astype(int), dets.xywh[keep])
         ids = persons[keep]

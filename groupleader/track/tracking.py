@@ -22,8 +22,9 @@ few frames comes back as someone new. This tracker follows the systems built sin
   human following of mobile robot using color feature") that re-identifies a person who
   reappears within ``reid_frames``, wherever the motion model had lost them.
 
-Same interface as :class:`groupleader.track.matching.Matcher`. All ties break by index and ids are
-handed out in detection order, so the same input gives the same ids.
+Same interface as :class:`groupleader.track.matching.Matcher`. A frame's boxes are taken in one
+canonical order (score descending, then position and size), whatever order the detector lists them
+in: ties in the assignment, births and ids follow that order, so the same boxes give the same ids.
 """
 
 from __future__ import annotations
@@ -204,6 +205,12 @@ class PersonTracker:
         left out of the result: they have no id yet.
         """
         p = self.params
+        # One canonical order of the boxes (HOG lists them so already): ties (births of two
+        # overlapping boxes, equal costs) and new ids must not depend on the order they came in.
+        xywh = np.asarray(detections.xywh, float).reshape(-1, 4)
+        order = np.lexsort((xywh[:, 3], xywh[:, 2], xywh[:, 1], xywh[:, 0], -np.asarray(detections.scores, float)))
+        if len(order) > 1 and (order[1:] < order[:-1]).any():
+            detections = detections[order]
         steps = 1 if self._frame is None else frame_index - self._frame
         self._frame = frame_index
         self._forget(frame_index)
