@@ -68,13 +68,21 @@ def mirror_copy(video: VideoSpec, work: Path) -> VideoSpec:
         (out / "seqinfo.ini").write_text(
             f"[Sequence]\nname={video.name}-mirror\nimDir=img1\nframeRate={source.fps!r}\n"
             f"seqLength={source.total_frames or ''}\nimExt=.png\n")
-        gt = pd.read_csv(video.gt, header=None)
-        gt[2] = width - gt[2] - gt[4]  # MOT columns: frame, id, x, y, w, h, ...
         (out / "gt").mkdir()
-        gt.to_csv(out / "gt" / "gt.txt", header=False, index=False, float_format="%.3f")
+        if Path(video.gt).read_text().startswith("frame"):  # the native CSV (groupleader synth)
+            gt = pd.read_csv(video.gt)
+            gt["x"] = width - gt["x"] - gt["w"]
+            if "heading_dx" in gt:
+                gt["heading_dx"] = -gt["heading_dx"]
+            gt.to_csv(out / "gt" / "gt.csv", index=False, float_format="%.4f")
+        else:
+            gt = pd.read_csv(video.gt, header=None)
+            gt[2] = width - gt[2] - gt[4]  # MOT columns: frame, id, x, y, w, h, ...
+            gt.to_csv(out / "gt" / "gt.txt", header=False, index=False, float_format="%.3f")
         (out / "width").write_text(str(width))
         (out / "DONE").write_text("")
-    return dataclasses.replace(video, source=out, gt=out / "gt" / "gt.txt")
+    gt = out / "gt" / ("gt.csv" if (out / "gt" / "gt.csv").is_file() else "gt.txt")
+    return dataclasses.replace(video, source=out, gt=gt)
 
 
 def agreement(original: Path, mirrored: Path, width: int, iou: float) -> tuple[int, int, float]:

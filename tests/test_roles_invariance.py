@@ -93,3 +93,31 @@ def test_box_order_within_a_frame_changes_no_role(scene):
     for seed in (1, 2):
         n, differ = _agree(a, roles_per_box(boxes, order="shuffle", seed=seed))
         assert differ == []
+
+
+def test_role_logic_alone_ignores_box_order_with_given_ids():
+    """``analyze-tracks``' path: ids given, no tracker; a frame's boxes in any order."""
+    boxes = scene_boxes("transitory", seed=5)
+    traj = Trajectories(boxes.frame.to_numpy(int), boxes.id.to_numpy(int), boxes[["x", "y", "w", "h"]].to_numpy(float),
+                        "mot", "px")
+    shares = motion_shares(traj)
+
+    def run(seed: int | None) -> dict:
+        rng = np.random.default_rng(seed)
+        logic = OurRoles(params=RoleParams(mode="ours"))
+        out = {}
+        released = []
+        for frame in range(1, FRAMES + 1):
+            rows = np.flatnonzero(traj.frame == frame)
+            rows = rows if seed is None else rng.permutation(rows)
+            released += logic.update(frame, Detections(traj.xywh[rows], np.ones(len(rows)), traj.ids[rows],
+                                                       motion=shares[rows]), None)
+        for frame, dets in released + logic.flush():
+            out.update({(frame, int(t)): str(r) for t, r in zip(dets.track_ids, dets.roles)})
+        return out
+
+    a = run(None)
+    assert {"leader", "member"} <= set(a.values())
+    for seed in (1, 2, 3):
+        b = run(seed)
+        assert a == b
