@@ -164,10 +164,10 @@ class RoleParams:
     #: benchmarks/README.md "Role stability: a box that shrinks, a box that turns back"). 0: off.
     ours_recent_boxes: int = 12
     ours_same_foot: float = 0.1
-    #: ... and keeps its person whatever its height (the foot's image row fixes the depth on a
-    #: ground plane; HOG's box of one body jumps by 20-40 % in height between frames). Off, one
-    #: partial-body box split a leader into two people on a mirrored TUD-Stadtmitte (ours:
-    #: docs/notebook/2026-12-24-mirror-invariance.md).
+    #: ... and, once it has carried that person ``ours_min_common`` frames, keeps her whatever
+    #: the box height (the foot's image row fixes the depth on a ground plane; HOG's box of one
+    #: body jumps by 20-40 % in height between frames). Off, one partial-body box split a leader
+    #: into two people on a mirrored TUD-Stadtmitte (ours: docs/notebook/2026-12-24-mirror-invariance.md).
     ours_foot_identity: bool = True
     #: A track id whose box would continue its person starts a new one when the box height
     #: differs from the person's median by more than this factor and the person's velocity over
