@@ -180,7 +180,7 @@ def test_a_walker_whose_box_shrinks_stays_one_person():
     # the whole history long before they are 1.4 times smaller than the last dozen.
     boxes = {f: (100 + 1.5 * f, 440 - 0.6 * f, 200 - 0.75 * f) for f in range(1, 121)}
     assert len(set(persons_of_track_1(one_track(boxes)))) == 1
-    old = dataclasses.replace(OURS, ours_recent_boxes=0, ours_foot_identity=False)
+    old = dataclasses.replace(OURS, ours_foot_identity=False)
     assert len(set(persons_of_track_1(one_track(boxes), old))) > 1
 
 

@@ -26,26 +26,22 @@ class PersonIdentity:
         """Distance (heights) from where ``ev`` should be on ``frame`` to the foot of ``box`` (4,);
         inf when the heights differ by more than ``ours_height_ratio``.
 
-        ``own``: the box's track id already carries this person. Seen on the frame before with
-        the foot where it should be, it is held to the person's recent heights
-        (``ours_recent_boxes``), not to the median of the whole history, which lags behind a
-        walker whose boxes shrink."""
+        ``own``: the box's track id already carries this person, for ``carried`` frames. Seen
+        on the frame before with the foot where it should be, and carried ``ours_min_common``
+        frames, it keeps the person whatever its height (``ours_foot_identity``)."""
         h = float(box[3])
         foot = np.array([box[0] + box[2] / 2, box[1] + box[3]], float)
         expect = ev.foot + (ev.velocity * (frame - ev.last_seen) if ev.velocity is not None else 0.0)
         gap = float(np.hypot(*(foot - expect))) / max(ev.height, 1.0)
+        if (own and self.p.ours_foot_identity and frame - ev.last_seen <= 1 and gap <= self.p.ours_same_foot
+                and carried >= self.p.ours_min_common):
+            # On a ground plane the foot's image row fixes the depth: the same foot under another
+            # height is HOG sizing one body differently (a partial body found at another pyramid
+            # level) or a walker's box shrinking with depth, not another person, and one such box
+            # must not split a person's evidence in two. Only once the track id has carried the
+            # person for ``ours_min_common`` frames: a stitch just made is still on trial.
+            return gap
         ref = ev.height
-        n = self.p.ours_recent_boxes
-        if own and frame - ev.last_seen <= 1 and gap <= self.p.ours_same_foot:
-            if self.p.ours_foot_identity and carried >= self.p.ours_min_common:
-                # On a ground plane the foot's image row fixes the depth: the same foot under
-                # another height is HOG sizing one body differently (a partial body found at
-                # another pyramid level), not another person, and one such box must not split
-                # a person's evidence in two. Only once the track id has carried the person
-                # for ``ours_min_common`` frames: a stitch just made is still on trial.
-                return gap
-            if n > 0 and len(ev.buf) > n:
-                ref = ev.recent_height(n)
         if max(h, ref) > self.p.ours_height_ratio * min(h, ref):
             return float("inf")
         return gap

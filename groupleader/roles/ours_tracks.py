@@ -70,10 +70,6 @@ class TrackEvidence:
             self._height = float(statistics.median([r[5] for r in self.buf])) if self.buf else 1.0
         return self._height
 
-    def recent_height(self, n: int) -> float:
-        """Median height (px) of the last ``n`` boxes."""
-        return float(statistics.median([self.buf[-k][5] for k in range(1, min(n, len(self.buf)) + 1)]))
-
     @property
     def foot(self) -> np.ndarray:
         r = self.buf[-1]

@@ -16,7 +16,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_velocity_abs:>=0 ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
                  "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
-                 "ours_max_groups:>=0 ours_recent_boxes:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
+                 "ours_max_groups:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
                  "ours_front_final:>=0 ours_swap:>=0 ours_reclaim:>=0 ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
@@ -158,16 +158,17 @@ class RoleParams:
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
     #: A track id seen on the frame before whose foot is within ``ours_same_foot`` heights of
-    #: where its person should be is held to the median height of the person's last this many
-    #: boxes, not of the whole history: a walker's boxes shrink and grow gradually (depth, HOG's
-    #: scale steps), and the lagging history split one walker into two people (ours:
-    #: benchmarks/README.md "Role stability: a box that shrinks, a box that turns back"). 0: off.
-    ours_recent_boxes: int = 12
+    #: where its person should be, and that has carried that person ``ours_min_common`` frames,
+    #: keeps her whatever the box height: the foot's image row fixes the depth on a ground plane,
+    #: HOG's box of one body jumps by 20-40 % in height between frames (a partial body at another
+    #: pyramid level), and a walker's boxes shrink and grow with depth faster than the median of
+    #: the whole history follows (ours: benchmarks/README.md "Role stability: a box that shrinks,
+    #: a box that turns back"; docs/notebook/2026-12-24-mirror-invariance.md: one partial-body box
+    #: split a leader in two on a mirrored TUD-Stadtmitte). A stitch just made stays on trial: its
+    #: first height mismatch is what undoes a wrong one. This replaces ``ours_recent_boxes`` (the
+    #: median of the last 12 heights), which bought nothing once it was in (same note).
     ours_same_foot: float = 0.1
-    #: ... and, once it has carried that person ``ours_min_common`` frames, keeps her whatever
-    #: the box height (the foot's image row fixes the depth on a ground plane; HOG's box of one
-    #: body jumps by 20-40 % in height between frames). Off, one partial-body box split a leader
-    #: into two people on a mirrored TUD-Stadtmitte (ours: docs/notebook/2026-12-24-mirror-invariance.md).
+    #: Off: every box is held to the person's median height (the behaviour before).
     ours_foot_identity: bool = True
     #: A track id whose box would continue its person starts a new one when the box height
     #: differs from the person's median by more than this factor and the person's velocity over
