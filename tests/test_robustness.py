@@ -1,0 +1,126 @@
+"""benchmarks/robustness.py: the ground truth of a perturbed copy moves exactly as its pixels.
+
+Hand-built boxes with hand-computed expected values; no real data needed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def rb():
+    spec = importlib.util.spec_from_file_location("robustness", ROOT / "benchmarks" / "robustness.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_mirror_boxes_by_hand(rb):
+    # [10, 40) in a 100 px wide image -> [60, 90); [-5, 15) (reaching past the left edge) -> [85, 105)
+    got = rb.mirror_boxes(np.array([[10, 20, 30, 40], [-5, 0, 20, 10]]), 100)
+    np.testing.assert_array_equal(got, [[60, 20, 30, 40], [85, 0, 20, 10]])
+
+
+def test_mirroring_twice_gives_the_original(rb):
+    boxes = np.array([[10.25, 20, 30.5, 40], [0, 0, 1, 1], [99, 3, 1, 2], [-5, 0, 20, 10]])
+    np.testing.assert_array_equal(rb.mirror_boxes(rb.mirror_boxes(boxes, 768), 768), boxes)
+
+
+def test_mirror_box_follows_the_mirrored_pixels(rb):
+    image = np.zeros((60, 100, 3), np.uint8)
+    image[5:45, 10:40] = 255  # box (10, 5, 30, 40)
+    out = rb.transform_image(image, rb.Copy("m", mirror=True), 1)
+    ys, xs = np.nonzero(out[:, :, 0])
+    x, y, w, h = rb.mirror_boxes(np.array([[10, 5, 30, 40]]), 100)[0]
+    assert (xs.min(), xs.max() + 1, ys.min(), ys.max() + 1) == (x, x + w, y, y + h) == (60, 90, 5, 45)
+
+
+def test_resize_boxes_and_size_by_hand(rb):
+    assert rb.scaled_size(768, 576, 0.9) == (691, 518)  # 691.2, 518.4 rounded
+    assert rb.scaled_size(640, 480, 1.1) == (704, 528)
+    got = rb.resize_boxes(np.array([[10, 20, 30, 40]]), 0.9, 1.1)
+    np.testing.assert_allclose(got, [[9, 22, 27, 44]])
+
+
+def test_resized_box_follows_the_resized_pixels(rb):
+    image = np.zeros((100, 200, 3), np.uint8)
+    image[20:60, 40:80] = 255
+    out = rb.transform_image(image, rb.Copy("r", scale=1.1), 1)
+    assert out.shape[:2] == (110, 220)
+    ys, xs = np.nonzero(out[:, :, 0] > 127)
+    x, y, w, h = rb.resize_boxes(np.array([[40, 20, 40, 40]]), 220 / 200, 110 / 100)[0]
+    assert (x, y, x + w, y + h) == pytest.approx((44, 22, 88, 66))
+    assert abs(xs.min() - x) <= 1 and abs(xs.max() + 1 - (x + w)) <= 1
+    assert abs(ys.min() - y) <= 1 and abs(ys.max() + 1 - (y + h)) <= 1
+
+
+def test_crop_boxes_by_hand(rb):
+    boxes = np.array([
+        [50, 5, 10, 10],    # inside: moves left by 10 -> (40, 5, 10, 10)
+        [5, 0, 20, 10],     # [-5, 15): clipped to [0, 15), 15 of 20 left -> kept
+        [0, 0, 20, 10],     # [-10, 10): exactly half left -> kept as (0, 0, 10, 10)
+        [-2, 0, 20, 10],    # [-12, 8): 8 of 20 left -> dropped
+        [0, 0, 10, 10],     # [-10, 0): nothing left -> dropped
+        [95, 1, 30, 10],    # past the right edge of the original: the right side is not clipped
+    ])
+    got, kept = rb.crop_boxes(boxes, 10)
+    assert kept.tolist() == [True, True, True, False, False, True]
+    np.testing.assert_array_equal(got, [[40, 5, 10, 10], [0, 0, 15, 10], [0, 0, 10, 10], [85, 1, 30, 10]])
+
+
+def test_cropped_box_follows_the_cropped_pixels(rb):
+    image = np.zeros((50, 100, 3), np.uint8)
+    image[10:30, 5:25] = 255  # box (5, 10, 20, 20); the crop cuts the left 10 columns
+    out = rb.transform_image(image, rb.Copy("c", crop_left=0.10), 1)
+    assert out.shape[:2] == (50, 90)
+    ys, xs = np.nonzero(out[:, :, 0])
+    box, kept = rb.crop_boxes(np.array([[5, 10, 20, 20]]), 10)
+    assert kept.tolist() == [True]
+    x, y, w, h = box[0]
+    assert (xs.min(), xs.max() + 1, ys.min(), ys.max() + 1) == (x, x + w, y, y + h) == (0, 15, 10, 30)
+
+
+def test_frame_dropping_by_hand(rb):
+    frames = np.array([1, 2, 3, 4, 5, 6, 7])
+    assert rb.kept_frames(frames, 2).tolist() == [True, False, True, False, True, False, True]
+    assert rb.renumber_frames(np.array([1, 3, 5, 7]), 2).tolist() == [1, 2, 3, 4]
+    # the kept frames of 2..6 are 3 and 5 = new 2 and 3; open ends stay open
+    assert rb.renumber_range(2, 6, 2) == (2, 3)
+    assert rb.renumber_range(3, 3, 2) == (2, 2)
+    assert rb.renumber_range(None, 300, 2) == (None, 150)
+    assert rb.renumber_range(4, 4, 2) == (3, 2)  # no kept frame: an empty range
+    assert rb.copy_sampling_rate(10, 2) == 5  # every 10th = every 5th of the halved frames
+    assert rb.copy_sampling_rate(5, 2) == 5  # kept: samples every 10 original frames
+
+
+def test_gt_rows_of_combined_and_dropped_copies(rb):
+    # frame, id, x, y, w, h, conf, wx, wy, wz
+    rows = np.array([[1, 7, 10, 20, 30, 40, 1, -1, -1, -1],
+                     [2, 7, 12, 20, 30, 40, 1, -1, -1, -1],
+                     [3, 7, 14, 20, 30, 40, 1, -1, -1, -1],
+                     [9, 7, 14, 20, 30, 40, 1, -1, -1, -1]])
+    # mirror (x -> 100 - x - 30), then 0.9x of 100x50 -> 90x45 (ratio 0.9 both ways); frame 9 past end
+    got = rb.transform_gt_rows(rows, rb.Copy("mr", mirror=True, scale=0.9), 100, 50, end=3)
+    np.testing.assert_allclose(got[:, :6], [[1, 7, 54, 18, 27, 36], [2, 7, 52.2, 18, 27, 36],
+                                            [3, 7, 50.4, 18, 27, 36]])
+    np.testing.assert_array_equal(got[:, 6:], rows[:3, 6:])
+    # every second frame: 1 and 3 kept, renumbered 1 and 2; boxes untouched
+    half = rb.transform_gt_rows(rows, rb.Copy("h", step=2), 100, 50, end=None)
+    np.testing.assert_array_equal(half[:, :6], [[1, 7, 10, 20, 30, 40], [2, 7, 14, 20, 30, 40],
+                                                [5, 7, 14, 20, 30, 40]])
+
+
+def test_half_rate_roles_keep_their_roles(rb, tmp_path):
+    src = tmp_path / "roles.csv"
+    src.write_text("id,role,first_frame,last_frame\n1,leader,,\n2,member,2,6\n3,member,4,4\n")
+    rb._write_roles(src, tmp_path / "out.csv", 2)
+    assert (tmp_path / "out.csv").read_text() == "id,role,first_frame,last_frame\n1,leader,,\n2,member,2,3\n"
