@@ -426,8 +426,9 @@ def _f(x: float | None) -> str:
 
 def table(records: list[dict], mode: str, speed: str, copies: list[str], sequences: list[str]) -> str:
     """Rows = copies, columns = sequences + general average (mean of the sequences' accuracies),
-    its delta vs the original, and the copy's worst sequence delta; then the mean over the
-    copies other than the original and the worst cell."""
+    its delta vs the original, and the copy's worst sequence delta vs that sequence's original;
+    then the mean over the copies other than the original, and the worst: the lowest cell (with
+    its copy), the lowest general average, and the largest drop of any sequence-copy."""
     acc = {(r["copy"], r["sequence"]): r["accuracy"] for r in records if r["mode"] == mode and r["speed"] == speed}
     out = [f"| {mode}, {'--fast' if speed == 'fast' else 'every frame'} | " + " | ".join(sequences)
            + " | general | Δ general | worst Δ seq |", "|---" * (len(sequences) + 4) + "|"]
@@ -453,8 +454,10 @@ def table(records: list[dict], mode: str, speed: str, copies: list[str], sequenc
         out.append("| **mean of the copies** | " + " | ".join(_f(float(v)) for v in mean_cols)
                    + f" | **{_f(m)}** | {m - base_g:+.1f} | |")
         v, c, s = min(cells)
+        drops = [v2 - base[s2] for v2, _, s2 in cells if not math.isnan(base[s2])]
         out.append("| **worst cell** | " + " | ".join(f"{v:.1f} ({c})" if s2 == s else "" for s2 in sequences)
-                   + f" | {_f(min(generals))} | {min(generals) - base_g:+.1f} | {v - base[s]:+.1f} |")
+                   + f" | {_f(min(generals))} | {min(generals) - base_g:+.1f} | "
+                   + (f"{min(drops):+.1f}" if drops else "") + " |")
     return "\n".join(out) + "\n"
 
 
@@ -494,7 +497,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", type=Path, help="write every record here")
     ap.add_argument("--markdown", type=Path, help="write the tables here")
+    ap.add_argument("--tables-from", nargs="+", type=Path, metavar="JSON",
+                    help="print the tables of earlier --json records (merged) and run nothing")
     args = ap.parse_args(argv)
+    if args.tables_from:
+        records = [r for p in args.tables_from for r in json.loads(p.read_text())]
+        from groupleader.evaluation.manifest import read_manifest
+
+        seen = {r["sequence"] for r in records}
+        seqs = args.sequences or [v.name for v in read_manifest(args.manifest).videos if v.name in seen]
+        text = render(records, [c.name for c in COPIES if c.name in args.copies], seqs, args.modes, args.speeds)
+        print(text)
+        if args.markdown:
+            args.markdown.write_text(text, encoding="utf-8")
+        return 0
 
     from benchmarks.stability import parse_set
     from groupleader.evaluation.manifest import read_manifest
