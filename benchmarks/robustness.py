@@ -57,7 +57,7 @@ import platform
 import shutil
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -558,22 +558,27 @@ def main(argv: list[str] | None = None) -> int:
     pixels = {(f["copy"], f["sequence"]): f["frames"] * f["size"][0] * f["size"][1] for f in facts}
     jobs.sort(key=lambda j: (j["family"] == "original", -pixels.get((j["copies"][0], j["sequence"]), 0)))
     records: list[dict] = []
+
+    def keep(recs: list[dict]) -> None:
+        # saved after every job, so an interrupted suite still leaves its finished cells
+        records.extend(recs)
+        if args.json:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(records, indent=1, default=float))
+
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
-            for recs in pool.map(run_job, jobs):
-                records += recs
+            for future in as_completed([pool.submit(run_job, job) for job in jobs]):
+                keep(future.result())
     else:
         for job in jobs:
-            records += run_job(job)
+            keep(run_job(job))
     text = render(records, copies, sequences, args.modes, args.speeds)
     head = (f"Command: `PYTHONPATH=. python benchmarks/robustness.py {' '.join(argv if argv is not None else sys.argv[1:])}`"
             f"\n\nMachine: {load_before} at the start; {time.perf_counter() - began:.0f} s wall"
             + (f"; --set {' '.join(args.set)}" if args.set else "") + "\n")
     print(head)
     print(text)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(records, indent=1, default=float))
     if args.markdown:
         args.markdown.parent.mkdir(parents=True, exist_ok=True)
         args.markdown.write_text(head + "\n" + text, encoding="utf-8")
