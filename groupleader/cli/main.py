@@ -522,8 +522,11 @@ def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, f
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Scene seed (looks, jitter).")
 @click.option("--frames", type=click.IntRange(min=1), help="Number of frames [default: the scenario's].")
 @click.option("--shake", type=click.FloatRange(min=0), default=0.0, show_default=True, help="Camera shake in px.")
+@click.option("--camera", type=click.Choice(["still", "pan", "walk"]), default="still", show_default=True,
+              help="A robot's camera: still, pan (turns with stops and starts) or walk (drives back and "
+                   "forward); its true path goes to camera.csv.")
 @click.option("--list", "list_", is_flag=True, help="List the scenarios and exit.")
-def synth(scenario, out_dir, seed, frames, shake, list_):
+def synth(scenario, out_dir, seed, frames, shake, camera, list_):
     """Render a synthetic museum SCENARIO with exact ground truth (video.mp4, gt.csv, scene.json).
 
     Scenarios mirror the paper's cases (4.2, 6.4); `groupleader synth --list` names them.
@@ -544,8 +547,10 @@ def synth(scenario, out_dir, seed, frames, shake, list_):
         raise click.BadParameter(f"unknown scenario {scenario!r}; one of {', '.join(SCENARIOS)}", param_hint="SCENARIO")
     if out_dir is None:
         raise click.UsageError("missing --out DIR")
-    out = render_scenario(scenario, Path(out_dir), seed=seed, frames=frames, params=SynthParams(shake_px=shake))
-    click.echo(f"{scenario} (seed {seed}) -> {out}: video.mp4, gt.csv, scene.json")
+    out = render_scenario(scenario, Path(out_dir), seed=seed, frames=frames, params=SynthParams(shake_px=shake),
+                          camera=camera)
+    extra = ", camera.csv" if camera != "still" else ""
+    click.echo(f"{scenario} (seed {seed}) -> {out}: video.mp4, gt.csv, scene.json{extra}")
 
 
 @cli.command()

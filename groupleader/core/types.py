@@ -165,3 +165,6 @@ class FrameResult:
     detections: Detections
     history: list[tuple[float, float, float, float]] = field(default_factory=list)
     leader: LeaderState | None = None
+    #: The camera's estimated motion from the frame before (``motion.compensate``): (used, scale,
+    #: rotation_deg, tx, ty, inliers) with used 1 when it was compensated; None when not estimated.
+    camera: tuple[int, float, float, float, float, int] | None = None

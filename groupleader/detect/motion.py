@@ -3,6 +3,10 @@
 ``|previous - next| AND |current - next|``, thresholded, eroded, and the bounding rectangle of
 all changed pixels; rejected when the changes are spread over the whole image (the
 standard-deviation test) and reported only once motion has persisted for more than one frame.
+
+From a moving camera (``MotionParams.compensate``; ours) the earlier and later frames are first
+warped onto the current one by the camera's estimated motion (:mod:`groupleader.detect.camera`),
+and the strip along the border that one of them does not cover is left out of the mask.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import cv2
 import numpy as np
 
 from groupleader.core.types import MotionBox
+from groupleader.detect.camera import CameraEstimator, CameraStep, invert, shift
 from groupleader.detect.params import MotionParams
 
 
@@ -98,20 +103,76 @@ def box_motion(mask: np.ndarray | None, xywh: np.ndarray) -> np.ndarray:
     return out
 
 
+def effective_compensate(params: MotionParams, role_mode: str) -> str:
+    """``motion.compensate`` as a run applies it: ``auto`` under the paper's role logic keeps the
+    paper's still-camera differencing (``off``); ``on`` and ``off`` hold in every mode."""
+    if params.compensate == "auto" and role_mode == "paper":
+        return "off"
+    return params.compensate
+
+
+def _covered(affine: np.ndarray, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1), exclusive ends: the axis-aligned part of an (H, W) frame that an (H, W)
+    frame warped by ``affine`` covers, one pixel in from its edge (bilinear needs both neighbours)."""
+    h, w = shape
+    corners = np.array([[0, 0, 1], [w - 1, 0, 1], [0, h - 1, 1], [w - 1, h - 1, 1]], float) @ affine.T
+    x0 = math.ceil(max(corners[0, 0], corners[2, 0])) + 1
+    x1 = math.floor(min(corners[1, 0], corners[3, 0])) - 1
+    y0 = math.ceil(max(corners[0, 1], corners[1, 1])) + 1
+    y1 = math.floor(min(corners[2, 1], corners[3, 1])) - 1
+    return max(0, x0), max(0, y0), min(w, x1 + 1), min(h, y1 + 1)
+
+
 class MotionDetector:
     """Stateful three-frame motion detector; call :meth:`update` once per frame, in order.
 
     The motion box of frame t needs frame t+1 (the paper's *next*), so ``update(frame_t)``
     returns the box of frame t-1, and :meth:`flush` returns the last one (always None: a last
     frame has no next). The pipeline aligns them by frame index.
+
+    ``compensate`` overrides ``params.compensate`` (the pipeline passes
+    :func:`effective_compensate`). After each update, :attr:`last_step` is the camera's estimated
+    motion from the frame before to this one (None: not estimated, or no fit) and
+    :attr:`last_moved` whether it was used (the camera moved, or ``compensate = on``).
     """
 
-    def __init__(self, *, params: MotionParams = MotionParams()):
+    def __init__(self, *, params: MotionParams = MotionParams(), compensate: str | None = None):
         self.params = params
+        self.compensate = params.compensate if compensate is None else compensate
+        if self.compensate not in ("auto", "on", "off"):
+            raise ValueError(f"motion.compensate must be auto, on or off, got {self.compensate!r}")
+        self._camera = CameraEstimator(params=params) if self.compensate != "off" else None
         self._grays: deque[np.ndarray] = deque(maxlen=3)
+        self._warps: deque[np.ndarray | None] = deque(maxlen=2)  # used motion between consecutive grays
+        self._small: np.ndarray | None = None  # the last grey frame, shrunk for the estimator
         self._run = 0  # consecutive frames with raw motion
         #: The changed-pixel mask behind the last returned box (None before the first triple).
         self.last_mask: np.ndarray | None = None
+        self.last_step: CameraStep | None = None
+        self.last_moved = False
+
+    def _estimate(self, gray: np.ndarray) -> np.ndarray | None:
+        """The camera's motion from the last grey frame to ``gray`` when it is to be used."""
+        self.last_step, self.last_moved = None, False
+        if self._camera is None:
+            return None
+        small = self._camera._shrink(gray)
+        earlier, small_earlier = (self._grays[-1], self._small) if self._grays else (None, None)
+        self._small = small
+        if earlier is None or small_earlier is None or earlier.shape != gray.shape:
+            return None
+        exclude = None
+        if self.last_mask is not None:
+            # what moved on its own last frame, widened by a few frames of walking
+            exclude = cv2.dilate(self.last_mask, np.ones((15, 15), np.uint8))
+        step = self._camera.estimate(earlier, gray, small_earlier=small_earlier, small_later=small, exclude=exclude)
+        self.last_step = step
+        if step is None:
+            return None
+        if self.compensate == "auto" and shift(step.affine, gray.shape) < self.params.camera_min_shift:
+            return None
+        self.last_moved = True
+        return step.affine
 
     def update(self, image: np.ndarray) -> MotionBox | None:
         """Add the next frame (H, W, 3) BGR; return the motion box of the frame before it."""
@@ -121,15 +182,47 @@ class MotionDetector:
         if self._grays and self._grays[-1].shape != gray.shape:
             # A size change breaks differencing: start over rather than compare unlike frames.
             self._grays.clear()
+            self._warps.clear()
             self._run = 0
+        warp = self._estimate(gray)
+        if self._grays:
+            self._warps.append(warp)
         self._grays.append(gray)
         if len(self._grays) < 3:
             self.last_mask = None
             return None
         previous, current, nxt = self._grays
-        mask = difference_mask(previous, current, nxt, threshold=self.params.threshold,
-                               erode=self.params.erode)
+        before, after = self._warps
+        if before is None and after is None:
+            mask = difference_mask(previous, current, nxt, threshold=self.params.threshold,
+                                   erode=self.params.erode)
+        else:
+            mask = self._compensated(previous, current, nxt, before, after)
         self.last_mask = mask
         box = motion_box(mask, params=self.params)
         self._run = self._run + 1 if box is not None else 0
         return box if self._run >= self.params.min_persistence else None
+
+    def _compensated(self, previous, current, nxt, before, after) -> np.ndarray:
+        """The difference mask of ``current`` with ``previous`` warped forward by ``before`` and
+        ``nxt`` back by ``after`` (None: the camera did not move there); zero where a warped frame
+        does not cover ``current``."""
+        h, w = current.shape
+        x0, y0, x1, y1 = 0, 0, w, h
+        if before is not None:
+            previous = cv2.warpAffine(previous, before, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            x0, y0, x1, y1 = _covered(before, (h, w))
+        if after is not None:
+            back = invert(after)
+            nxt = cv2.warpAffine(nxt, back, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            a0, b0, a1, b1 = _covered(back, (h, w))
+            x0, y0, x1, y1 = max(x0, a0), max(y0, b0), min(x1, a1), min(y1, b1)
+        mask = difference_mask(previous, current, nxt, threshold=self.params.threshold, erode=self.params.erode)
+        if x1 <= x0 or y1 <= y0:
+            mask[:] = 0
+            return mask
+        mask[:y0] = 0
+        mask[y1:] = 0
+        mask[:, :x0] = 0
+        mask[:, x1:] = 0
+        return mask

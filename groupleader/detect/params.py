@@ -11,7 +11,8 @@ from dataclasses import dataclass
 from groupleader.core.params import CHOICES, _ranges, check_ranges
 
 _ranges("motion", "threshold:0..255 erode:>=0 max_deviation_frac:>0 max_deviation_intensity:>0 "
-                  "min_changed_pixels:>=0 min_persistence:>=1 blur_sigma:>=0")
+                  "min_changed_pixels:>=0 min_persistence:>=1 blur_sigma:>=0 camera_scale:(0..1] camera_corners:>=4 "
+                  "camera_min_inliers:>=3 camera_ransac_px:>0 camera_min_shift:>=0")
 _ranges("hog", "win_stride:>=1 padding:>=0 scale:>1 group_threshold:>=0 nms_overlap:(0..1] upscale:>0 "
                "max_width:>=64 box_fraction:(0..1] auto_frames:>=1 auto_margin:>0 auto_min:>0 min_level:>=0 "
                "levels_margin:>=0")
@@ -21,7 +22,7 @@ _ranges("detector", "ssd_input:>=32 ssd_score:0..1 ssd_nms_iou:(0..1] ssd_max_bo
 _ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 interp_crossing:0..1 interp_crossing_height:>=1 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
                     "lk_levels:>=0 lk_max_corners:>=1 lk_min_points:>=1 lk_fb_error:>=0 lk_scale_range:>0")
 
-CHOICES.update({'motion.deviation_mode': ('spatial', 'intensity'), 'detector.kind': ('hog', 'ssd', 'union', 'auto'), 'detector.auto_close': ('hog', 'ssd', 'union'), 'detector.auto_far': ('hog', 'ssd', 'union')})
+CHOICES.update({'motion.deviation_mode': ('spatial', 'intensity'), 'motion.compensate': ('auto', 'on', 'off'), 'detector.kind': ('hog', 'ssd', 'union', 'auto'), 'detector.auto_close': ('hog', 'ssd', 'union'), 'detector.auto_far': ('hog', 'ssd', 'union')})
 
 
 # --- stage parameters are added below this line, one dataclass each -----------------------
@@ -56,6 +57,27 @@ class MotionParams:
     min_persistence: int = 2
     #: Gaussian blur sigma applied to grey frames before differencing (0 = none, as in the paper).
     blur_sigma: float = 0.0
+    #: Global motion compensation for a moving camera (ours; the paper's camera is fixed): the
+    #: camera's frame-to-frame motion is estimated from the background (groupleader.detect.camera)
+    #: and the earlier and later frames are warped onto the current one before differencing; the
+    #: leader's heading has the camera's flow taken out. ``auto``: only on frames where the camera
+    #: is found to move (a still camera gives exactly the uncompensated result), except under
+    #: ``roles.mode = paper``, which keeps the paper's still-camera differencing; ``on``: always,
+    #: in any mode; ``off``: never estimated.
+    compensate: str = "auto"
+    #: The estimation runs on the frame shrunk by this factor (ours): a quarter of the pixels, and
+    #: Lucas-Kanade stays sub-pixel at full size.
+    camera_scale: float = 0.5
+    #: Corners tracked per frame (ours; norfair's MotionEstimator keeps up to 200).
+    camera_corners: int = 150
+    #: Fewer corners agreeing with the fit than this: no estimate, the frame is taken as still (ours).
+    camera_min_inliers: int = 20
+    #: RANSAC inlier distance in full-size px (ours; norfair uses 3 px at its own scale).
+    camera_ransac_px: float = 1.0
+    #: ``auto``: the camera moved when the fit moves a frame corner by at least this many px
+    #: (ours): a still camera's estimate moves them by hundredths of a pixel, and less than half a
+    #: pixel of misregistration leaves differencing at threshold 35 unchanged.
+    camera_min_shift: float = 0.5
 
 
 @dataclass(frozen=True)

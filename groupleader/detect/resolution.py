@@ -105,5 +105,9 @@ def to_input_pixels(result: FrameResult) -> FrameResult:
         leader = dataclasses.replace(leader, box=None if leader.box is None else _box(leader.box, sx, sy),
                                      heading=heading, magnitude=magnitude)
     history = [_box(box, sx, sy) for box in result.history]
-    return dataclasses.replace(result, motion=motion, detections=dets, history=history, leader=leader)
+    camera = result.camera
+    if camera is not None:  # the same motion in input pixels: only its shift scales
+        camera = (camera[0], camera[1], camera[2], camera[3] * sx, camera[4] * sy, camera[5])
+    return dataclasses.replace(result, motion=motion, detections=dets, history=history, leader=leader,
+                               camera=camera)
 

@@ -48,6 +48,10 @@ MOTION_COLUMNS = ["frame", "x", "y", "w", "h"]
 FRAME_COLUMNS = ["frame", "time_ns"]
 GROUP_COLUMNS = ["frame", "group_id", "track_id", "role"]
 #: ``source``: tracker / detection (a box) or lost / none (empty box, psr and heading fields).
+#: ``camera.csv``, written only when the camera was found to move (``motion.compensate``): the
+#: camera's estimated similarity from the frame before (x' = scale R(rotation) x + (tx, ty)), the
+#: corners that agreed with it, and whether the frame was compensated.
+CAMERA_COLUMNS = ["frame", "compensated", "scale", "rotation_deg", "tx", "ty", "inliers"]
 LEADER_COLUMNS = ["frame", "source", "track_id", "x", "y", "w", "h", "psr", "lost", "heading_dx", "heading_dy",
                   "magnitude"]
 
@@ -153,6 +157,8 @@ class RunWriter:
         if isinstance(self.meta.get("params"), dict):
             self.meta["params_hash"] = params_hash(self.meta["params"])
         self.frames = 0
+        self._camera_rows: list[str] = []  # camera.csv, kept until close: written only if it moved
+        self._camera_used = 0
         self._files = {}
         self._writers = {}
         self.failed: dict[str, str] = {}  # table -> "path: reason" of a write error
@@ -213,6 +219,10 @@ class RunWriter:
                        sorted((int(g), int(t), str(gr or r)) for g, t, r, gr in
                               zip(dets.group_ids, dets.track_ids, dets.roles, dets.group_roles) if g >= 0)],
         }
+        if result.camera is not None:
+            used, scale, rot, tx, ty, inliers = result.camera
+            self._camera_rows.append(f"{i},{int(used)},{scale:.5f},{rot:.4f},{tx:.3f},{ty:.3f},{int(inliers)}")
+            self._camera_used += int(used)
         failure = None
         # Every table that still works gets this frame, so they all end on the same frame.
         for name in self.TABLES:
@@ -249,6 +259,15 @@ class RunWriter:
                 self.failed[name] = f"{tmp}: {exc.strerror or exc}"
                 final.unlink(missing_ok=True)
         self._files = {}
+        if self._camera_used:
+            try:
+                path = self.work_dir / "camera.csv"
+                tmp = path.with_name(path.name + ".partial")
+                handle = open(tmp, "w")
+                handle.write("\n".join([",".join(CAMERA_COLUMNS), *self._camera_rows]) + "\n")
+                commit(handle, tmp, path)
+            except OSError as exc:
+                self.failed["camera"] = f"{self.work_dir / 'camera.csv'}: {exc.strerror or exc}"
         if self.failed:
             partial = True
             first = next(iter(self.failed.values()))
@@ -259,6 +278,8 @@ class RunWriter:
             meta["tables_not_written"] = sorted(self.failed)
         if extra:
             meta.update(extra)
+        if self._camera_used:
+            meta["camera_compensated_frames"] = self._camera_used
         meta["tables"] = table_hashes(self.work_dir)
         params = self.work_dir / "params.json"
         try:

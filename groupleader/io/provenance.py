@@ -23,7 +23,7 @@ from groupleader.core.errors import InputError
 HASH_DIGITS = 8
 #: Tables whose content hash params.json records (the CSVs evaluate reads or joins; groups.csv is
 #: what ``evaluate --groups`` scores). Runs written before a table was added simply lack its hash.
-HASHED_TABLES = ("detections.csv", "motion.csv", "leader.csv", "frames.csv", "groups.csv")
+HASHED_TABLES = ("detections.csv", "motion.csv", "leader.csv", "frames.csv", "groups.csv", "camera.csv")
 
 
 def canonical_json(value: Any) -> str:

@@ -29,7 +29,7 @@ from groupleader.core.params import to_dict
 from groupleader.core.progress import progress_bar
 from groupleader.core.types import LEADER, Frame, FrameResult
 from groupleader.detect import detectors
-from groupleader.detect.motion import MotionDetector, box_motion
+from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate
 from groupleader.detect.people import PeopleDetector
 from groupleader.detect.resolution import reduce_frames, to_input_pixels
 from groupleader.detect.strategy import make_strategy
@@ -146,7 +146,8 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     """:func:`run`'s stages, in order."""
     sched = params.pipeline
     clock = _Clock(stage_times)
-    motion = MotionDetector(params=params.motion)
+    motion = MotionDetector(params=params.motion, compensate=effective_compensate(params.motion, params.roles.mode))
+    cameras: dict[int, tuple] = {}  # the camera's motion into each frame in flight (motion.compensate)
     def make_hog():
         return PeopleDetector(params=params.hog)
 
@@ -187,15 +188,20 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
             frame, history = waiting.pop(index)
             with clock("roles"):
                 activeness.observe(dets, index)
+            step, moved = cameras.pop(index, (None, False))
             state = None
             if leader is not None:
                 with clock("leader"):
                     is_leader = dets.roles == LEADER
                     box = tuple(map(float, dets.xywh[is_leader][0])) if is_leader.any() else None
                     tid = int(dets.track_ids[is_leader][0]) if is_leader.any() else None
-                    state = leader.update(frame, box, track_id=tid, detections=dets, mask=masks.get(index))
+                    state = leader.update(frame, box, track_id=tid, detections=dets, mask=masks.get(index),
+                                          camera=step.affine if moved else None)
             masks.pop(index, None)
-            yield to_input_pixels(FrameResult(frame, motion_boxes.pop(index, None), dets, history, state))
+            camera = None if step is None else (int(moved), step.scale, step.rotation_deg, float(step.affine[0, 2]),
+                                                float(step.affine[1, 2]), step.inliers)
+            yield to_input_pixels(FrameResult(frame, motion_boxes.pop(index, None), dets, history, state,
+                                              camera=camera))
 
     frames = iter(frames)
     if sched.max_side > 0:
@@ -216,6 +222,8 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                     break
                 with clock("motion"):
                     box = motion.update(frame.image)  # the box of the previous frame
+                    if motion.last_step is not None:
+                        cameras[frame.index] = (motion.last_step, motion.last_moved)
                 if previous is not None:
                     before, previous = previous, None  # never submitted twice, even on failure
                     yield from consume(strategy.submit(before, box, motion.last_mask))

@@ -14,6 +14,7 @@ true scene velocity in px/frame (position(k) - position(k-1); 0 on frame 1), bla
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -25,9 +26,10 @@ import numpy as np
 from groupleader.core.errors import InputError, ProcessingError
 from groupleader.core.params import to_dict
 from groupleader.core.types import LEADER
+from groupleader.synth.camera import CAMERAS, MARGIN, camera_path
 from groupleader.synth.figure import Pose, draw_labels, paste, patch_box
 from groupleader.synth.params import SynthParams
-from groupleader.synth.room import Room, add_noise, make_room, shake_offsets, shift_image
+from groupleader.synth.room import Room, add_noise, extend_background, make_room, shake_offsets, shift_image
 from groupleader.synth.scenarios import (
     DEFAULT_FRAMES,
     POSTER_BOARDS,
@@ -53,14 +55,22 @@ class Scene:
     script: Script
     tracks: tuple[Track, ...]
     shake: np.ndarray  # (frames, 2) int camera offsets
+    camera: str = "still"  # a robot's camera motion (groupleader.synth.camera)
+    path: np.ndarray | None = None  # (frames, 3) per-frame (s, tx, ty) of a moving camera
+    canvas: np.ndarray | None = None  # the background with a margin all round, for a moving camera
 
 
-def build_scene(name: str, *, seed: int = 0, frames: int | None = None, params: SynthParams = SynthParams()) -> Scene:
+def build_scene(name: str, *, seed: int = 0, frames: int | None = None, params: SynthParams = SynthParams(),
+                camera: str = "still") -> Scene:
     """Lay out scenario ``name``: the room and script from ``default_rng(seed)``.
 
     ``frames`` (default: the scenario's length) only truncates or extends the same script, so a
-    shorter render is a prefix of a longer one.
+    shorter render is a prefix of a longer one. ``camera``: ``still`` (the paper's fixed camera),
+    ``pan`` or ``walk`` (a robot turning or driving; :mod:`groupleader.synth.camera`), the same
+    room and script filmed from a moving camera.
     """
+    if camera not in CAMERAS:
+        raise InputError(name, f"unknown camera {camera!r}; choose one of {', '.join(CAMERAS)}")
     if name not in SCENARIOS:
         raise InputError(name, f"unknown scenario; choose one of {', '.join(SCENARIOS)}")
     if seed < 0:
@@ -74,7 +84,13 @@ def build_scene(name: str, *, seed: int = 0, frames: int | None = None, params: 
     tracks = tuple(actor_track(a, n) for a in script.actors)
     # shake from its own stream so turning it on does not change the layout
     shake = shake_offsets(np.random.default_rng([seed, 1]), n, amplitude=params.shake_px)
-    return Scene(name, seed, n, params, room, script, tracks, shake)
+    if camera == "still":
+        return Scene(name, seed, n, params, room, script, tracks, shake)
+    # the camera's path and the margin's paintings from streams of their own: the layout stays
+    path = camera_path(camera, n, np.random.default_rng([seed, 3, CAMERAS.index(camera)]),
+                       width=params.width, height=params.height)
+    canvas = extend_background(room, np.random.default_rng([seed, 4]), margin=MARGIN)
+    return Scene(name, seed, n, params, room, script, tracks, shake, camera, path, canvas)
 
 
 def render_frame(
@@ -85,25 +101,54 @@ def render_frame(
     Returns (image (H, W, 3) uint8 BGR, GT rows as dicts keyed by :data:`GT_COLUMNS`, owner
     (H, W) int32: actor id per pixel, -1-i for prop i, 0 background). ``plain`` draws on a flat
     wall-coloured background; ``sensor=False`` skips lens blur and sensor noise (both for
-    tests: then every non-background pixel belongs to a figure or prop).
+    tests: then every non-background pixel belongs to a figure or prop). A moving camera
+    (``scene.camera``) films the still camera's frame drawn on a larger canvas, through
+    :func:`groupleader.synth.camera.camera_path`'s transform of frame ``k``.
     """
     if not 1 <= k <= scene.frames:
         raise ValueError(f"frame {k} outside 1..{scene.frames}")
     p = scene.params
     dx, dy = (int(v) for v in scene.shake[k - 1])
+    moving = scene.camera != "still"
+    m = MARGIN if moving else 0
     if plain:
-        image = np.empty((p.height, p.width, 3), np.uint8)
+        image = np.empty((p.height + 2 * m, p.width + 2 * m, 3), np.uint8)
         image[:] = scene.room.wall
+    elif moving:
+        image = shift_image(scene.canvas, dx, dy).copy()
     else:
         image = shift_image(scene.room.background, dx, dy).copy()
-    owner = np.zeros((p.height, p.width), np.int32)
+    figures, owner = _compose(scene, k, image, dx + m, dy + m)
+    if moving:
+        image, owner, rows = _film(scene, k, image, owner, figures)
+    else:
+        rows = []
+        for actor, tr in zip(scene.script.actors, scene.tracks):
+            labels, x0, y0 = figures[actor.id]
+            box = patch_box(labels, x0, y0, width=p.width, height=p.height)
+            visible = int(np.count_nonzero(owner == actor.id))
+            if box is None or visible == 0:
+                continue
+            total = int(np.count_nonzero(labels))
+            rows.append(_gt_row(k, actor, tr, box, visible / total, 1.0))
+    if sensor:
+        if p.blur_sigma > 0:
+            image = cv2.GaussianBlur(image, (0, 0), p.blur_sigma)
+        image = add_noise(image, np.random.default_rng([scene.seed, 2, k]), sigma=p.noise_sigma)
+    return image, rows, owner
+
+
+def _compose(scene: Scene, k: int, image: np.ndarray, ox: int, oy: int) -> tuple[dict, np.ndarray]:
+    """Paste the people and props of frame ``k`` on ``image`` in depth order, at the still
+    camera's positions moved by (ox, oy); returns each actor's (labels, x0, y0) and the owner map."""
+    owner = np.zeros(image.shape[:2], np.int32)
     items = []  # (depth, order, kind, payload); the wall poster is drawn first, props by depth
     figures = {}
     for actor, tr in zip(scene.script.actors, scene.tracks):
         i = k - 1
         pose = Pose(
-            x=tr.xy[i, 0] + dx,
-            y=tr.xy[i, 1] + dy,
+            x=tr.xy[i, 0] + ox,
+            y=tr.xy[i, 1] + oy,
             phase=float(tr.phase[i]),
             swing=float(tr.swing[i]),
             facing=int(tr.facing[i]),
@@ -122,36 +167,59 @@ def render_frame(
             paste(image, owner, labels, x0, y0, obj.style.palette(), obj.id)
         else:
             j = scene.script.props.index(obj)
-            _paste_prop(image, owner, obj, dx, dy, -1 - j)
+            _paste_prop(image, owner, obj, ox, oy, -1 - j)
+    return figures, owner
+
+
+def _gt_row(k: int, actor, tr: Track, box, visibility: float, scale: float) -> dict:
+    lead = actor.role == LEADER
+    return {
+        "frame": k,
+        "id": actor.id,
+        "x": box[0],
+        "y": box[1],
+        "w": box[2],
+        "h": box[3],
+        "role": actor.role,
+        # the leader's own motion in the scene, at this frame's image scale: no camera motion in it
+        "heading_dx": float(tr.velocity[k - 1, 0]) * scale if lead else None,
+        "heading_dy": float(tr.velocity[k - 1, 1]) * scale if lead else None,
+        "static": int(actor.static),
+        "visibility": visibility,
+    }
+
+
+def _film(scene: Scene, k: int, canvas: np.ndarray, owner: np.ndarray, figures: dict):
+    """The moving camera's view of a drawn canvas: the image, owner map and GT rows of frame k.
+
+    Boxes are the canvas boxes through the frame's transform (pixel edges mapped, then the
+    pixels whose centres fall inside), clipped to the image; visibility is the share of the
+    figure's pixels seen, as for the still camera.
+    """
+    p = scene.params
+    s, tx, ty = (float(v) for v in scene.path[k - 1])
+    affine = np.array([[s, 0.0, tx - s * MARGIN], [0.0, s, ty - s * MARGIN]])
+    size = (p.width, p.height)
+    image = cv2.warpAffine(canvas, affine, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    seen = cv2.warpAffine(owner, affine, size, flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    big_h, big_w = canvas.shape[:2]
     rows = []
     for actor, tr in zip(scene.script.actors, scene.tracks):
         labels, x0, y0 = figures[actor.id]
-        box = patch_box(labels, x0, y0, width=p.width, height=p.height)
-        visible = int(np.count_nonzero(owner == actor.id))
+        box = patch_box(labels, x0, y0, width=big_w, height=big_h)
+        visible = int(np.count_nonzero(seen == actor.id))
         if box is None or visible == 0:
             continue
-        total = int(np.count_nonzero(labels))
-        lead = actor.role == LEADER
-        rows.append(
-            {
-                "frame": k,
-                "id": actor.id,
-                "x": box[0],
-                "y": box[1],
-                "w": box[2],
-                "h": box[3],
-                "role": actor.role,
-                "heading_dx": float(tr.velocity[k - 1, 0]) if lead else None,
-                "heading_dy": float(tr.velocity[k - 1, 1]) if lead else None,
-                "static": int(actor.static),
-                "visibility": visible / total,
-            }
-        )
-    if sensor:
-        if p.blur_sigma > 0:
-            image = cv2.GaussianBlur(image, (0, 0), p.blur_sigma)
-        image = add_noise(image, np.random.default_rng([scene.seed, 2, k]), sigma=p.noise_sigma)
-    return image, rows, owner
+        bx, by, bw, bh = box
+        xa = max(0, math.ceil(s * (bx - 0.5) + affine[0, 2]))
+        ya = max(0, math.ceil(s * (by - 0.5) + affine[1, 2]))
+        xb = min(p.width - 1, math.floor(s * (bx + bw - 0.5) + affine[0, 2]))
+        yb = min(p.height - 1, math.floor(s * (by + bh - 0.5) + affine[1, 2]))
+        if xb < xa or yb < ya:
+            continue
+        total = int(np.count_nonzero(labels)) * s * s
+        rows.append(_gt_row(k, actor, tr, (xa, ya, xb - xa + 1, yb - ya + 1), min(1.0, visible / total), s))
+    return image, seen, rows
 
 
 def _paste_prop(image: np.ndarray, owner: np.ndarray, prop, dx: int, dy: int, owner_id: int) -> None:
@@ -167,10 +235,11 @@ def _paste_prop(image: np.ndarray, owner: np.ndarray, prop, dx: int, dy: int, ow
 
 
 def iter_scenario_frames(
-    name: str, *, seed: int = 0, frames: int | None = None, params: SynthParams = SynthParams()
+    name: str, *, seed: int = 0, frames: int | None = None, params: SynthParams = SynthParams(),
+    camera: str = "still",
 ) -> Iterator[tuple[int, np.ndarray, list[dict]]]:
     """Yield (frame index from 1, image (H, W, 3) uint8 BGR, GT rows) without writing a video."""
-    scene = build_scene(name, seed=seed, frames=frames, params=params)
+    scene = build_scene(name, seed=seed, frames=frames, params=params, camera=camera)
     for k in range(1, scene.frames + 1):
         image, rows, _ = render_frame(scene, k)
         yield k, image, rows
@@ -217,7 +286,7 @@ def scene_description(scene: Scene) -> dict:
         {"kind": "display-case", "x": int(p.x), "y": int(p.y), "w": int(p.mask.shape[1]), "h": int(p.mask.shape[0])}
         for p in scene.script.props
     ]
-    return {
+    out = {
         "scenario": scene.name,
         "description": SCENARIOS[scene.name],
         "seed": scene.seed,
@@ -229,6 +298,21 @@ def scene_description(scene: Scene) -> dict:
         "props": props,
         "events": [e for e in events if e["frame"] <= scene.frames],
     }
+    if scene.camera != "still":  # a still scene's description stays as it always was
+        out["camera"] = {"kind": scene.camera, "table": "camera.csv",
+                         "model": "image = s * still_image + (tx, ty); s about the image centre"}
+    return out
+
+
+CAMERA_COLUMNS = ("frame", "s", "tx", "ty")
+
+
+def camera_table(scene: Scene) -> str:
+    """``camera.csv``: the true per-frame transform from the still camera's image to this one."""
+    lines = [",".join(CAMERA_COLUMNS)]
+    for k, (s, tx, ty) in enumerate(scene.path, start=1):
+        lines.append(f"{k},{s:.6f},{tx:.4f},{ty:.4f}")
+    return "\n".join(lines) + "\n"
 
 
 def render_scenario(
@@ -238,13 +322,15 @@ def render_scenario(
     seed: int = 0,
     frames: int | None = None,
     params: SynthParams = SynthParams(),
+    camera: str = "still",
 ) -> Path:
-    """Render scenario ``name`` into ``out_dir``: ``video.mp4`` (mp4v), ``gt.csv``, ``scene.json``.
+    """Render scenario ``name`` into ``out_dir``: ``video.mp4`` (mp4v), ``gt.csv``, ``scene.json``,
+    and for a moving ``camera`` its true path, ``camera.csv``.
 
-    Returns ``out_dir``. The same name, seed and frames give byte-identical ``gt.csv`` and
+    Returns ``out_dir``. The same name, seed, frames and camera give byte-identical ``gt.csv`` and
     ``scene.json`` and identical frames.
     """
-    scene = build_scene(name, seed=seed, frames=frames, params=params)
+    scene = build_scene(name, seed=seed, frames=frames, params=params, camera=camera)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     video = out_dir / "video.mp4"
@@ -266,6 +352,8 @@ def render_scenario(
     # Each file is whole or absent: written under a temporary name, then renamed.
     _write_atomic(out_dir / "gt.csv", "\n".join(lines) + "\n")
     _write_atomic(out_dir / "scene.json", json.dumps(scene_description(scene), indent=2) + "\n")
+    if scene.camera != "still":
+        _write_atomic(out_dir / "camera.csv", camera_table(scene))
     os.replace(partial_video, video)
     return out_dir
 

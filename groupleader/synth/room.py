@@ -154,3 +154,33 @@ def shift_image(image: np.ndarray, dx: int, dy: int) -> np.ndarray:
     m = np.float32([[1, 0, dx], [0, 1, dy]])
     return cv2.warpAffine(image, m, (image.shape[1], image.shape[0]), flags=cv2.INTER_NEAREST,
                           borderMode=cv2.BORDER_REPLICATE)
+
+
+def extend_background(room: Room, rng: np.random.Generator, *, margin: int) -> np.ndarray:
+    """The room's background with ``margin`` px more of the same room all round, for a camera
+    that turns or drives back: wall shading, skirting and floor seams continued, and a painting
+    in each side margin. The middle is the still camera's background, pixel for pixel."""
+    bg = room.background
+    height, width = bg.shape[:2]
+    H, W = height + 2 * margin, width + 2 * margin
+    img = np.empty((H, W, 3), np.uint8)
+    horizon = int(HORIZON * height)
+    # the wall gradient of make_room, continued above the frame with the same slope
+    rows = np.arange(margin + horizon) - margin
+    t = (-8.0 + 16.0 * rows / max(1, horizon - 1))[:, None, None]
+    img[: margin + horizon] = np.clip(np.array(room.wall, float) + t, 0, 255).astype(np.uint8)
+    img[margin + horizon :] = room.floor
+    cv2.rectangle(img, (0, margin + horizon - 6), (W - 1, margin + horizon), (60, 60, 60), -1)
+    vx, vy = width // 2, horizon - 2 * height
+    seam = tuple(max(0, int(c) - 18) for c in room.floor)
+    for xb in range(-2 * width, 3 * width, 80):
+        x_top = vx + (xb - vx) * (horizon - vy) / (height - vy)
+        x_bottom = vx + (xb - vx) * (height + margin - vy) / (height - vy)
+        cv2.line(img, (int(x_top) + margin, margin + horizon), (int(x_bottom) + margin, H - 1), seam, 1)
+    for x in (4, W - margin + 4):
+        w = int(rng.integers(50, margin - 12))
+        h = int(rng.integers(50, 80))
+        y = margin + int(rng.integers(30, int(0.45 * height) - h - 40))
+        _painting(img, rng, x, y, w, h)
+    img[margin : margin + height, margin : margin + width] = bg
+    return img

@@ -11,6 +11,10 @@ the paper's three options:
   ``(2 centroid_radius + 1)^2`` neighbourhood instead of one pixel, which only damps the flow's
   pixel noise (``centroid_radius = 0`` gives the single pixel).
 
+From a moving camera (``motion.compensate``; ours) the camera's own image motion at the sampled
+pixels, known from its estimated frame-to-frame transform, is taken out of each frame's vector,
+so the heading is the leader's motion in the scene, not the robot's turn.
+
 The per-frame vectors are averaged over intervals of ``interval`` frames (the paper's 25-frame
 sampling, 4.2 / 5.1). :meth:`HeadingEstimator.update` returns the mean of the last completed
 interval; before the first interval completes it returns the running mean so far, so a heading is
@@ -46,12 +50,14 @@ class HeadingEstimator:
         self._count = 0
         self._completed: np.ndarray | None = None
 
-    def frame_flow(self, prev_gray: np.ndarray, gray: np.ndarray, box) -> np.ndarray | None:
+    def frame_flow(self, prev_gray: np.ndarray, gray: np.ndarray, box, camera: np.ndarray | None = None
+                   ) -> np.ndarray | None:
         """This frame's flow vector (dx, dy) in px/frame at the chosen option, or None if the
         box leaves too little of itself inside the image.
 
         prev_gray, gray: (H, W) uint8 grey frames (BGR (H, W, 3) is converted). box: (x, y, w, h)
-        in ``gray``.
+        in ``gray``. camera: the camera's motion from ``prev_gray`` to ``gray`` (2x3 affine), whose
+        flow is subtracted; None for a still camera.
         """
         prev_gray, gray = _grey(prev_gray), _grey(gray)
         if prev_gray.shape != gray.shape:
@@ -81,27 +87,39 @@ class HeadingEstimator:
             # Back to full-size ROI pixels: sample positions map through the same resize.
             flow = cv2.resize(flow, (rx1 - rx0, ry1 - ry0), interpolation=cv2.INTER_LINEAR) / np.float32(f)
         if p.mode == "body":
-            sample = flow[by0:by1, bx0:bx1]
+            rows, cols = slice(by0, by1), slice(bx0, bx1)
         else:
             cx = int(math.floor(x + w / 2.0)) - rx0
             if p.mode == "axis":
                 half = p.axis_width
-                sample = flow[by0:by1, max(bx0, cx - half) : min(bx1, cx + half + 1)]
+                rows, cols = slice(by0, by1), slice(max(bx0, cx - half), min(bx1, cx + half + 1))
             else:
                 cy = int(math.floor(y + p.torso_y * h)) - ry0
                 r = p.centroid_radius
-                sample = flow[max(by0, cy - r) : min(by1, cy + r + 1), max(bx0, cx - r) : min(bx1, cx + r + 1)]
+                rows = slice(max(by0, cy - r), min(by1, cy + r + 1))
+                cols = slice(max(bx0, cx - r), min(bx1, cx + r + 1))
+        sample = flow[rows, cols]
         if sample.size == 0:
             return None
-        return sample.reshape(-1, 2).mean(axis=0).astype(float)
+        v = sample.reshape(-1, 2).mean(axis=0).astype(float)
+        if camera is not None:
+            # an affine flow's mean over a rectangle of pixels is its value at the mean pixel
+            r0, r1, _ = rows.indices(flow.shape[0])
+            c0, c1, _ = cols.indices(flow.shape[1])
+            px, py = rx0 + (c0 + c1 - 1) / 2.0, ry0 + (r0 + r1 - 1) / 2.0
+            a = np.asarray(camera, float)
+            v = v - np.array([a[0, 0] * px + a[0, 1] * py + a[0, 2] - px, a[1, 0] * px + a[1, 1] * py + a[1, 2] - py])
+        return v
 
-    def update(self, prev_gray: np.ndarray, gray: np.ndarray, box) -> tuple[float, float, float] | None:
+    def update(self, prev_gray: np.ndarray, gray: np.ndarray, box, camera: np.ndarray | None = None
+               ) -> tuple[float, float, float] | None:
         """Add this frame's flow to the current interval; return (dx, dy, magnitude) in px/frame.
 
         The value is the last completed interval's mean, or the running mean before the first
-        interval completes; None while no frame has given a flow yet.
+        interval completes; None while no frame has given a flow yet. camera: as for
+        :meth:`frame_flow`.
         """
-        v = self.frame_flow(prev_gray, gray, box)
+        v = self.frame_flow(prev_gray, gray, box, camera)
         if v is not None:
             self._sum += v
             self._count += 1

@@ -334,13 +334,16 @@ class LeaderTracker:
                            track_id=tid if tid >= 0 else None)
 
     def update(self, frame: Frame, leader_box: Box | None, *, track_id: int | None = None,
-               detections: Detections | None = None, mask: np.ndarray | None = None) -> LeaderState:
+               detections: Detections | None = None, mask: np.ndarray | None = None,
+               camera: np.ndarray | None = None) -> LeaderState:
         """Advance one frame.
 
         leader_box: the (x, y, w, h) of the box the role logic calls leader on this frame, else
         None; track_id: that box's person track (-1 or None: unmatched). detections: all person
         boxes of the frame (detected or propagated) with their track ids and roles; mask: the
         frame's (H, W) motion mask. Without ``detections`` (and ``mask``) only the PSR is checked.
+        camera: the camera's motion from the frame before (2x3 affine; None: still), taken out of
+        the heading.
         """
         gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
         prev, self._prev_gray = self._prev_gray, gray
@@ -419,7 +422,7 @@ class LeaderTracker:
             self._check.update(box, None, boxes=boxes, track_ids=ids, leader_id=self._track_id, mask=mask)
         heading = None
         if prev is not None and prev.shape == gray.shape:
-            heading = self._heading.update(prev, gray, box)
+            heading = self._heading.update(prev, gray, box, camera)
         if detections is not None and self._check.since_person >= self.check_params.heading_person_frames:
             heading = None  # flow of a box that is on nobody
         own = self._check.own_id
