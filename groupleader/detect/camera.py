@@ -10,7 +10,8 @@ when enough remain, so a group walking in step cannot outvote the wall. The fit 
 shrunk by ``camera_scale`` and is mapped back to full-size pixels.
 
 :func:`shift` measures a transform by how far it moves the frame's corners, which decides
-whether the camera moved at all (``motion.compensate = auto``).
+whether the camera moved at all (``motion.compensate = auto``), together with how many corners
+stood still (:meth:`CameraEstimator.moved`).
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ class CameraStep:
 
     affine: np.ndarray
     inliers: int  # corners that agreed with the fit
-    tracked: int  # corners tracked (the fit's candidates)
+    tracked: int  # background corners the fit moves by at least ``camera_min_shift``
+    still: int = 0  # of those, the ones that stood still instead: a still camera's support
 
     @property
     def scale(self) -> float:
@@ -63,17 +65,54 @@ def invert(affine: np.ndarray) -> np.ndarray:
 
 
 class CameraEstimator:
-    """Frame-to-frame camera motion by sparse Lucas-Kanade flow and a RANSAC similarity."""
+    """Frame-to-frame camera motion by sparse Lucas-Kanade flow and a RANSAC similarity.
+
+    Call :meth:`estimate` on consecutive frames in order. Corners are tracked on from frame to
+    frame (new ones are searched only when fewer than half of ``camera_corners`` remain, as
+    norfair keeps its reference corners), and each remembers whether it moved as the camera did
+    on the last frame: the *background*. The next fit is made from the background's corners, and
+    the camera is said to move (:meth:`moved`) only when they do. A group that starts walking in
+    step in front of a bare wall can hold more corners than the wall, but the wall's corners stood
+    still before and still do; a camera that starts to turn moves the wall's corners, even when
+    it follows someone who then stands still in its image.
+    """
 
     def __init__(self, *, params: MotionParams = MotionParams()):
         self.params = params
+        self.reset()
 
-    def _shrink(self, gray: np.ndarray) -> np.ndarray:
+    def reset(self) -> None:
+        self._points: np.ndarray | None = None  # (N, 1, 2) float32 corners in the last frame (shrunk)
+        self._background: np.ndarray | None = None  # (N,) bool: moved with the camera last frame
+
+    def shrink(self, gray: np.ndarray) -> np.ndarray:
         f = self.params.camera_scale
         if f >= 1.0:
             return gray
         h, w = gray.shape
         return cv2.resize(gray, (max(16, round(w * f)), max(16, round(h * f))), interpolation=cv2.INTER_AREA)
+
+    def _corners(self, a: np.ndarray, exclude: np.ndarray | None, existing: np.ndarray | None) -> np.ndarray | None:
+        """New corners of shrunk frame ``a``, away from ``existing`` ones and, when enough remain,
+        from where ``exclude`` (full size) says things moved on their own."""
+        p = self.params
+        distance = max(3, int(round(a.shape[1] / 40)))
+        allowed = None
+        if existing is not None and len(existing):
+            allowed = np.full(a.shape, 255, np.uint8)
+            for x, y in existing.reshape(-1, 2).round().astype(int):
+                cv2.circle(allowed, (int(x), int(y)), distance, 0, -1)
+        want = p.camera_corners - (0 if existing is None else len(existing))
+        corners = cv2.goodFeaturesToTrack(a, maxCorners=max(1, want), qualityLevel=0.01, minDistance=distance,
+                                          blockSize=5, mask=allowed)
+        if corners is None or exclude is None:
+            return corners
+        small = cv2.resize(exclude, (a.shape[1], a.shape[0]), interpolation=cv2.INTER_NEAREST)
+        # what moved on its own last frame, widened by a few frames of walking
+        small = cv2.dilate(small, np.ones((5, 5), np.uint8))
+        pts = corners.reshape(-1, 2).round().astype(int)
+        keep = small[np.clip(pts[:, 1], 0, a.shape[0] - 1), np.clip(pts[:, 0], 0, a.shape[1] - 1)] == 0
+        return corners[keep] if int(keep.sum()) >= 2 * p.camera_min_inliers else corners
 
     def estimate(self, earlier: np.ndarray, later: np.ndarray, *, small_earlier: np.ndarray | None = None,
                  small_later: np.ndarray | None = None, exclude: np.ndarray | None = None) -> CameraStep | None:
@@ -81,35 +120,66 @@ class CameraEstimator:
         None when too few corners agree (a bare wall, a frame filled by people).
 
         ``small_*``: the frames already shrunk by ``camera_scale`` (reused between calls);
-        ``exclude``: an (H, W) mask of ``earlier``, nonzero where things moved on their own.
+        ``exclude``: an (H, W) mask of ``earlier``, nonzero where things moved on their own
+        (consulted when corners are searched anew).
         """
         p = self.params
-        a = self._shrink(earlier) if small_earlier is None else small_earlier
-        b = self._shrink(later) if small_later is None else small_later
-        corners = cv2.goodFeaturesToTrack(a, maxCorners=p.camera_corners, qualityLevel=0.01,
-                                          minDistance=max(3, int(round(a.shape[1] / 40))), blockSize=5)
-        if corners is None or len(corners) < p.camera_min_inliers:
+        a = self.shrink(earlier) if small_earlier is None else small_earlier
+        b = self.shrink(later) if small_later is None else small_later
+        pts, background = self._points, self._background
+        if pts is None or len(pts) < max(p.camera_min_inliers, p.camera_corners // 2):
+            new = self._corners(a, exclude, pts)
+            if new is not None and len(new):
+                # corners of a first search all stand for the background until the fit says;
+                # corners added later join it once they have moved with the camera
+                first = pts is None or not len(pts)
+                pts = new if first else np.concatenate([pts, new])
+                background = np.ones(len(new), bool) if first else np.concatenate(
+                    [background, np.zeros(len(new), bool)])
+        self.reset()
+        if pts is None or len(pts) < p.camera_min_inliers:
             return None
-        fy, fx = a.shape[0] / earlier.shape[0], a.shape[1] / earlier.shape[1]
-        if exclude is not None:
-            pts = corners.reshape(-1, 2)
-            cx = np.clip(((pts[:, 0] + 0.5) / fx - 0.5).round().astype(int), 0, exclude.shape[1] - 1)
-            cy = np.clip(((pts[:, 1] + 0.5) / fy - 0.5).round().astype(int), 0, exclude.shape[0] - 1)
-            keep = exclude[cy, cx] == 0
-            if int(keep.sum()) >= 2 * p.camera_min_inliers:
-                corners = corners[keep]
-        moved, status, _ = cv2.calcOpticalFlowPyrLK(a, b, corners, None, winSize=(15, 15), maxLevel=2,
+        moved, status, _ = cv2.calcOpticalFlowPyrLK(a, b, pts, None, winSize=(15, 15), maxLevel=2,
                                                     criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
-        ok = status.ravel() == 1
+        h, w = b.shape
+        dst = moved.reshape(-1, 2)
+        ok = (status.ravel() == 1) & (dst[:, 0] >= 0) & (dst[:, 0] < w - 1) & (dst[:, 1] >= 0) & (dst[:, 1] < h - 1)
         if int(ok.sum()) < p.camera_min_inliers:
             return None
-        src, dst = corners.reshape(-1, 2)[ok], moved.reshape(-1, 2)[ok]
-        fit, inl = cv2.estimateAffinePartial2D(src, dst, method=cv2.RANSAC,
-                                               ransacReprojThreshold=p.camera_ransac_px * fx,
-                                               maxIters=500, confidence=0.995, refineIters=10)
+        src, dst, background = pts.reshape(-1, 2)[ok], dst[ok], background[ok]
+        if int(background.sum()) < p.camera_min_inliers:
+            background = np.ones(len(src), bool)  # too little background left: start over from all
+        fy, fx = a.shape[0] / earlier.shape[0], a.shape[1] / earlier.shape[1]
+        tol = p.camera_ransac_px * fx
+        fit, inl = cv2.estimateAffinePartial2D(src[background], dst[background], method=cv2.RANSAC,
+                                               ransacReprojThreshold=tol, maxIters=500, confidence=0.995,
+                                               refineIters=10)
         if fit is None or inl is None or int(inl.sum()) < p.camera_min_inliers:
             return None
+        d = dst - src
+        pred = src @ fit[:, :2].T + fit[:, 2] - src
+        # the background's corners that stood still where the fit says they moved (closer to
+        # standing than to the fit): a still camera's support
+        moving_here = background & (np.hypot(*pred.T) >= p.camera_min_shift * fx)
+        stood = moving_here & (np.hypot(*d.T) < 0.5 * np.hypot(*pred.T))
+        d_mat = np.array([[fx, 0.0, 0.5 * fx - 0.5], [0.0, fy, 0.5 * fy - 0.5], [0.0, 0.0, 1.0]])
         # Shrunk pixel u = (x + 0.5) f - 0.5: carry the fit back to full-size pixels.
-        d = np.array([[fx, 0.0, 0.5 * fx - 0.5], [0.0, fy, 0.5 * fy - 0.5], [0.0, 0.0, 1.0]])
-        full = np.linalg.inv(d) @ np.vstack([fit, [0.0, 0.0, 1.0]]) @ d
-        return CameraStep(full[:2].copy(), inliers=int(inl.sum()), tracked=int(ok.sum()))
+        full = np.linalg.inv(d_mat) @ np.vstack([fit, [0.0, 0.0, 1.0]]) @ d_mat
+        step = CameraStep(full[:2].copy(), inliers=int(inl.sum()), tracked=int(moving_here.sum()),
+                          still=int(stood.sum()))
+        # Which corners are the background from now on: those that moved as the camera did.
+        camera_moved = self.moved(step, earlier.shape)
+        agree = np.hypot(*(d - pred).T) < tol if camera_moved else np.hypot(*d.T) < tol
+        self._points = dst.reshape(-1, 1, 2).astype(np.float32)
+        self._background = agree
+        return step
+
+    def moved(self, step: CameraStep | None, shape: tuple[int, int]) -> bool:
+        """Did the camera move (``compensate = auto``)? The fit moves a frame corner by at least
+        ``camera_min_shift`` px, at ``camera_min_inliers`` or more of the background's corners
+        (a fit of a few corners on one painting can tilt by that much), and fewer than
+        ``camera_still_share`` of those stood still instead."""
+        p = self.params
+        if step is None or shift(step.affine, shape) < p.camera_min_shift or step.tracked < p.camera_min_inliers:
+            return False
+        return step.still < p.camera_still_share * step.tracked

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from groupleader.core.types import MotionBox
-from groupleader.detect.camera import CameraEstimator, CameraStep, invert, shift
+from groupleader.detect.camera import CameraEstimator, CameraStep, invert
 from groupleader.detect.params import MotionParams
 
 
@@ -156,20 +156,17 @@ class MotionDetector:
         self.last_step, self.last_moved = None, False
         if self._camera is None:
             return None
-        small = self._camera._shrink(gray)
+        small = self._camera.shrink(gray)
         earlier, small_earlier = (self._grays[-1], self._small) if self._grays else (None, None)
         self._small = small
         if earlier is None or small_earlier is None or earlier.shape != gray.shape:
             return None
-        exclude = None
-        if self.last_mask is not None:
-            # what moved on its own last frame, widened by a few frames of walking
-            exclude = cv2.dilate(self.last_mask, np.ones((15, 15), np.uint8))
-        step = self._camera.estimate(earlier, gray, small_earlier=small_earlier, small_later=small, exclude=exclude)
+        step = self._camera.estimate(earlier, gray, small_earlier=small_earlier, small_later=small,
+                                     exclude=self.last_mask)
         self.last_step = step
         if step is None:
             return None
-        if self.compensate == "auto" and shift(step.affine, gray.shape) < self.params.camera_min_shift:
+        if self.compensate == "auto" and not self._camera.moved(step, gray.shape):
             return None
         self.last_moved = True
         return step.affine
@@ -184,6 +181,8 @@ class MotionDetector:
             self._grays.clear()
             self._warps.clear()
             self._run = 0
+            if self._camera is not None:
+                self._camera.reset()
         warp = self._estimate(gray)
         if self._grays:
             self._warps.append(warp)
