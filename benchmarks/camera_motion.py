@@ -23,11 +23,11 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from groupleader.detect.camera import CameraEstimator  # noqa: E402
-from groupleader.detect.motion import MotionDetector  # noqa: E402
-from groupleader.detect.params import MotionParams  # noqa: E402
-from groupleader.synth.camera import frame_to_frame  # noqa: E402
-from groupleader.synth.render import build_scene, render_frame  # noqa: E402
+from groupleader.detect.camera import CameraEstimator
+from groupleader.detect.motion import MotionDetector
+from groupleader.detect.params import MotionParams
+from groupleader.synth.camera import frame_to_frame
+from groupleader.synth.render import build_scene, render_frame
 
 
 def frames_of(scenario: str, seed: int, n: int, camera: str):
@@ -80,7 +80,11 @@ def norfair_errors(scene, frames, gt_rows, model: str) -> tuple[list[float], flo
     them still fit) and returns the transform between frame 1's and this frame's coordinates;
     frame-to-frame = its change between two frames."""
     try:
-        from norfair.camera_motion import HomographyTransformationGetter, MotionEstimator, TranslationTransformationGetter
+        from norfair.camera_motion import (
+            HomographyTransformationGetter,
+            MotionEstimator,
+            TranslationTransformationGetter,
+        )
     except Exception as exc:  # not installed, or its numpy pin
         print(f"norfair: not available ({exc.__class__.__name__}: {exc})")
         return None

@@ -179,3 +179,27 @@ def test_heading_has_the_cameras_flow_taken_out():
     raw = est.frame_flow(a, b, box)
     assert np.allclose(raw, [2.0, -1.0], atol=0.3)  # the scene stands still; only the camera moved
     assert np.allclose(est.frame_flow(a, b, box, camera), [0.0, 0.0], atol=0.3)
+
+
+# --- robot logs ----------------------------------------------------------------------------
+
+def test_inspect_names_the_robots_odometry_and_tf_topics(tmp_path):
+    from mcap.writer import Writer
+
+    path = tmp_path / "robot.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        for topic, schema in (("/odom", "nav_msgs/msg/Odometry"), ("/tf", "tf2_msgs/msg/TFMessage"),
+                              ("/scan", "sensor_msgs/msg/LaserScan")):
+            sid = w.register_schema(schema, "ros2msg", b"# not decoded by inspect")
+            cid = w.register_channel(topic, "cdr", sid)
+            for k in range(3):
+                w.add_message(cid, log_time=k * 10**8, data=b"\x00\x01\x00\x00", publish_time=k * 10**8)
+        w.finish()
+    result, lines = invoke("inspect", path)
+    assert result.exit_code == 0, result.output
+    assert "  /odom  nav_msgs/msg/Odometry  cdr  3  [odometry]" in lines
+    assert "  /tf  tf2_msgs/msg/TFMessage  cdr  3  [tf]" in lines
+    assert "  /scan  sensor_msgs/msg/LaserScan  cdr  3" in lines
+    assert any(line.startswith("  robot motion: /odom, /tf") for line in lines)

@@ -247,7 +247,8 @@ def inspect(path):
     """Describe a recording before analysing it.
 
     For an MCAP log: every topic with its message type, encoding and count, and the time range
-    (the image topics are the ones `analyze --topic` accepts). For a video: the frames that
+    (the image topics are the ones `analyze --topic` accepts; odometry and tf topics, the robot's
+    own motion, are marked). For a video: the frames that
     really decode (and the header's count when it differs, as in a file cut short), size, fps
     and duration. For an image folder or MOT sequence: image count, size and frame rate.
     """
@@ -274,8 +275,11 @@ def inspect(path):
             click.echo(f"  time: {info['start_ns'] / 1e9:.3f} .. {info['end_ns'] / 1e9:.3f} s "
                        f"({info['duration_s']:.3f} s, starts {utc})")
         for t in info["topics"]:
-            mark = "  [image]" if t["image"] else ""
+            mark = "  [image]" if t["image"] else (f"  [{t['motion']}]" if t["motion"] else "")
             click.echo(f"  {t['topic']}  {t['schema_name'] or '-'}  {t['message_encoding']}  {t['count']}{mark}")
+        if info["motion_topics"]:
+            click.echo(f"  robot motion: {', '.join(info['motion_topics'])} (not read: analyze estimates the "
+                       "camera's motion from the images, motion.compensate)")
         return
     src = open_source(path)
     first = next(iter(src), None)

@@ -55,6 +55,14 @@ IMAGE_SCHEMAS = {
     "sensor_msgs/msg/CompressedImage": "compressed", "foxglove_msgs/msg/CompressedImage": "compressed",
     "foxglove.CompressedImage": "compressed",
 }
+#: Schema name -> what a robot's own motion topic carries (``groupleader inspect`` names them; the
+#: analysis itself estimates the camera's motion from the images, groupleader.detect.camera).
+MOTION_SCHEMAS = {
+    "nav_msgs/msg/Odometry": "odometry", "nav_msgs/Odometry": "odometry",
+    "tf2_msgs/msg/TFMessage": "tf", "tf2_msgs/TFMessage": "tf", "tf/tfMessage": "tf",
+    "foxglove.FrameTransform": "tf", "foxglove.FrameTransforms": "tf",
+    "foxglove_msgs/msg/FrameTransform": "tf", "foxglove_msgs/msg/FrameTransforms": "tf",
+}
 #: Raw encoding -> (channels, numpy dtype). 8UC3/8UC4 are taken as BGR/BGRA (OpenCV's order, as
 #: cv_bridge and Foxglove do); yuv422 is ROS's name for UYVY.
 RAW_ENCODINGS = {
@@ -86,6 +94,11 @@ class TopicInfo:
     @property
     def is_image(self) -> bool:
         return self.schema_name in IMAGE_SCHEMAS
+
+    @property
+    def motion(self) -> str | None:
+        """"odometry" or "tf" for a topic of the robot's own motion, else None."""
+        return MOTION_SCHEMAS.get(self.schema_name)
 
 
 @dataclass
@@ -247,8 +260,9 @@ def mcap_info(path: str | Path) -> dict:
         "message_count": sum(scan.counts.values()), "start_ns": scan.start_ns, "end_ns": scan.end_ns,
         "duration_s": span,
         "topics": [dict(topic=t.topic, schema_name=t.schema_name, message_encoding=t.message_encoding,
-                        count=t.count, image=t.is_image) for t in topics],
+                        count=t.count, image=t.is_image, motion=t.motion) for t in topics],
         "image_topics": [t.topic for t in topics if t.is_image],
+        "motion_topics": [t.topic for t in topics if t.motion],
     }
 
 
