@@ -77,6 +77,19 @@ def motion_scores(run: Path, truth: dict) -> tuple[float, int]:
     return float(np.mean(ious)) if ious else float("nan"), false
 
 
+def heading_vector_error(run: Path, scene_dir: Path) -> float:
+    """Mean |estimated - true| leader heading (px/frame) over the frames where the leader walks
+    and a heading is reported: unlike the angle, it sees a camera's turn along the walk."""
+    lead = pd.read_csv(run / "leader.csv")
+    gt = pd.read_csv(scene_dir / "gt.csv")
+    gt = gt[(gt["role"] == "leader") & (np.hypot(gt.heading_dx.fillna(0), gt.heading_dy.fillna(0)) > 0)]
+    m = gt.merge(lead, on="frame", suffixes=("_gt", ""))
+    m = m[m.heading_dx.notna()]
+    if not len(m):
+        return float("nan")
+    return float(np.mean(np.hypot(m.heading_dx - m.heading_dx_gt, m.heading_dy - m.heading_dy_gt)))
+
+
 def camera_error(run: Path, scene_dir: Path) -> tuple[float, float]:
     """Mean and 95th percentile of the corner displacement error (px) of the estimated
     frame-to-frame motion against the true one, over the frames estimated."""
@@ -130,6 +143,7 @@ def one(work: Path, scenario: str, seed: int, camera: str, roles: str, compensat
     return {"scenario": scenario, "seed": seed, "camera": camera, "roles": roles, "compensate": compensate,
             "accuracy": t2["Accuracy (%)"], "motion_iou": iou, "false_boxes": false,
             "heading_err": lead["Heading error mean (deg)"], "heading_frames": lead["Heading frames"],
+            "heading_vec_err": heading_vector_error(run, scene_dir),
             "leader_iou": lead["Mean IoU"], "cam_err_mean": cam_mean, "cam_err_p95": cam_95}
 
 
@@ -163,7 +177,8 @@ def main() -> int:
     print(df.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     summary = df.groupby(["roles", "camera", "compensate"]).agg(
         accuracy=("accuracy", "mean"), motion_iou=("motion_iou", "mean"), false_boxes=("false_boxes", "mean"),
-        heading_err=("heading_err", "mean"), cam_err_mean=("cam_err_mean", "mean"))
+        heading_err=("heading_err", "mean"), heading_vec_err=("heading_vec_err", "mean"),
+        cam_err_mean=("cam_err_mean", "mean"))
     print()
     print(summary.to_string(float_format=lambda v: f"{v:.3f}"))
     return 0

@@ -203,3 +203,16 @@ def test_inspect_names_the_robots_odometry_and_tf_topics(tmp_path):
     assert "  /tf  tf2_msgs/msg/TFMessage  cdr  3  [tf]" in lines
     assert "  /scan  sensor_msgs/msg/LaserScan  cdr  3" in lines
     assert any(line.startswith("  robot motion: /odom, /tf") for line in lines)
+
+
+def test_boxes_go_to_the_first_frames_coordinates_and_back():
+    from groupleader.core.types import Detections, MotionBox
+    from groupleader.pipeline.video import _mapped, _mapped_box
+
+    dets = Detections(xywh=np.array([[100.0, 50.0, 40.0, 120.0], [300.0, 80.0, 30.0, 90.0]]))
+    m = np.array([[1.05, 0.0, -12.0], [0.0, 1.05, 3.0], [0.0, 0.0, 1.0]])  # a zoom and a turn
+    there = _mapped(dets, m)
+    assert np.allclose(there.xywh[0], [1.05 * 100 - 12, 1.05 * 50 + 3, 1.05 * 40, 1.05 * 120])
+    assert np.allclose(_mapped(there, np.linalg.inv(m)).xywh, dets.xywh)
+    assert _mapped_box(MotionBox(100, 50, 40, 120), m) == MotionBox(93, 56, 42, 126)
+    assert _mapped_box(None, m) is None

@@ -9,6 +9,11 @@ Speed options (``PipelineParams``; ours, not in the paper): the detection strate
 propagation between, or interpolation between two detections, for which the frames between wait
 for the next detection (``groupleader.detect.propagate``); HOG restricted to the motion box, HOG on
 worker threads over frames in flight, and a decode thread (``groupleader.pipeline.schedule``).
+
+From a moving camera (``motion.compensate``; ours) the motion stage estimates the camera's
+frame-to-frame motion; the role logic then reads every box in the first frame's coordinates (the
+camera's motion undone), the leader's heading has the camera's flow taken out, and the outputs
+stay in each frame's own pixels.
 """
 
 from __future__ import annotations
@@ -148,6 +153,10 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     clock = _Clock(stage_times)
     motion = MotionDetector(params=params.motion, compensate=effective_compensate(params.motion, params.roles.mode))
     cameras: dict[int, tuple] = {}  # the camera's motion into each frame in flight (motion.compensate)
+    # From a moving camera the role logic reads boxes in the first frame's coordinates (each
+    # frame's 3x3 map there, by frame in flight), so the camera's turn is no one's walking.
+    steady: dict[int, np.ndarray] = {}
+    to_first = np.eye(3)
     def make_hog():
         return PeopleDetector(params=params.hog)
 
@@ -179,13 +188,20 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
             with clock("roles"):
                 matched = matched[activeness.keep(matched)]
                 waiting[frame.index] = (frame, matcher.missing_boxes(frame.index))
-                released = roles.update(frame.index, matched, item.box)
+                m = steady.get(frame.index)
+                if m is None:
+                    released = roles.update(frame.index, matched, item.box)
+                else:
+                    released = roles.update(frame.index, _mapped(matched, m), _mapped_box(item.box, m))
             yield from finish(released)
 
     def finish(released) -> Iterator[FrameResult]:
         """Frames the role logic has decided: activeness, the leader tracker, the result."""
         for index, dets in released:
             frame, history = waiting.pop(index)
+            m = steady.pop(index, None)
+            if m is not None:  # back to the frame's own pixels
+                dets = _mapped(dets, np.linalg.inv(m))
             with clock("roles"):
                 activeness.observe(dets, index)
             step, moved = cameras.pop(index, (None, False))
@@ -224,6 +240,11 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                     box = motion.update(frame.image)  # the box of the previous frame
                     if motion.last_step is not None:
                         cameras[frame.index] = (motion.last_step, motion.last_moved)
+                        if motion.last_moved:
+                            step = np.vstack([motion.last_step.affine, [0.0, 0.0, 1.0]])
+                            to_first = to_first @ np.linalg.inv(step)
+                    if not np.array_equal(to_first, np.eye(3)):
+                        steady[frame.index] = to_first
                 if previous is not None:
                     before, previous = previous, None  # never submitted twice, even on failure
                     yield from consume(strategy.submit(before, box, motion.last_mask))
@@ -248,6 +269,28 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
         close = getattr(source, "close", None)
         if close is not None:
             close()
+
+
+def _mapped(dets, m: np.ndarray):
+    """``dets`` with its boxes through the 3x3 similarity ``m`` (corners mapped: no roll to speak
+    of, so the box of the two corners)."""
+    import dataclasses
+
+    xywh = dets.xywh
+    if not len(xywh):
+        return dets
+    a, b = xywh[:, :2], xywh[:, :2] + xywh[:, 2:]
+    a2, b2 = a @ m[:2, :2].T + m[:2, 2], b @ m[:2, :2].T + m[:2, 2]
+    return dataclasses.replace(dets, xywh=np.hstack([a2, b2 - a2]))
+
+
+def _mapped_box(box, m: np.ndarray):
+    if box is None:
+        return None
+    from groupleader.core.types import MotionBox
+
+    (x0, y0), (x1, y1) = np.array([[box.x, box.y], [box.x + box.w, box.y + box.h]], float) @ m[:2, :2].T + m[:2, 2]
+    return MotionBox(int(round(x0)), int(round(y0)), max(1, int(round(x1 - x0))), max(1, int(round(y1 - y0))))
 
 
 class Terminated(GroupleaderError):
