@@ -137,14 +137,15 @@ def one(work: Path, scenario: str, seed: int, camera: str, roles: str, compensat
         _run(["nice", *cmd])
     ev = json.loads(_run(["groupleader", "evaluate", str(run), "--gt", str(scene_dir / "gt.csv"), "--format", "json"]))
     t2 = ev["tables"]["table2"]["rows"][0]
-    lead = ev["tables"]["leader"]["rows"][0]
+    # no leader table when no frame had a leader box to score
+    lead = ev["tables"].get("leader", {"rows": [{}]})["rows"][0]
     iou, false = motion_scores(run, motion_truth(scene_dir, scenario, seed, camera))
     cam_mean, cam_95 = camera_error(run, scene_dir)
     return {"scenario": scenario, "seed": seed, "camera": camera, "roles": roles, "compensate": compensate,
             "accuracy": t2["Accuracy (%)"], "motion_iou": iou, "false_boxes": false,
-            "heading_err": lead["Heading error mean (deg)"], "heading_frames": lead["Heading frames"],
+            "heading_err": lead.get("Heading error mean (deg)"), "heading_frames": lead.get("Heading frames"),
             "heading_vec_err": heading_vector_error(run, scene_dir),
-            "leader_iou": lead["Mean IoU"], "cam_err_mean": cam_mean, "cam_err_p95": cam_95}
+            "leader_iou": lead.get("Mean IoU"), "cam_err_mean": cam_mean, "cam_err_p95": cam_95}
 
 
 def main() -> int:
