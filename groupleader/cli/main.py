@@ -252,7 +252,8 @@ def inspect(path):
     """Describe a recording before analysing it.
 
     For an MCAP log: every topic with its message type, encoding and count, and the time range
-    (the image topics are the ones `analyze --topic` accepts). For a video: the frames that
+    (the image topics are the ones `analyze --topic` accepts; odometry and tf topics, the robot's
+    own motion, are marked). For a video: the frames that
     really decode (and the header's count when it differs, as in a file cut short), size, fps
     and duration. For an image folder or MOT sequence: image count, size and frame rate.
     """
@@ -279,8 +280,11 @@ def inspect(path):
             click.echo(f"  time: {info['start_ns'] / 1e9:.3f} .. {info['end_ns'] / 1e9:.3f} s "
                        f"({info['duration_s']:.3f} s, starts {utc})")
         for t in info["topics"]:
-            mark = "  [image]" if t["image"] else ""
+            mark = "  [image]" if t["image"] else (f"  [{t['motion']}]" if t["motion"] else "")
             click.echo(f"  {t['topic']}  {t['schema_name'] or '-'}  {t['message_encoding']}  {t['count']}{mark}")
+        if info["motion_topics"]:
+            click.echo(f"  robot motion: {', '.join(info['motion_topics'])} (not read: analyze estimates the "
+                       "camera's motion from the images, motion.compensate)")
         return
     src = open_source(path)
     first = next(iter(src), None)
@@ -537,8 +541,11 @@ def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, f
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Scene seed (looks, jitter).")
 @click.option("--frames", type=click.IntRange(min=1), help="Number of frames [default: the scenario's].")
 @click.option("--shake", type=click.FloatRange(min=0), default=0.0, show_default=True, help="Camera shake in px.")
+@click.option("--camera", type=click.Choice(["still", "pan", "walk"]), default="still", show_default=True,
+              help="A robot's camera: still, pan (turns with stops and starts) or walk (drives back and "
+                   "forward); its true path goes to camera.csv.")
 @click.option("--list", "list_", is_flag=True, help="List the scenarios and exit.")
-def synth(scenario, out_dir, seed, frames, shake, list_):
+def synth(scenario, out_dir, seed, frames, shake, camera, list_):
     """Render a synthetic museum SCENARIO with exact ground truth (video.mp4, gt.csv, scene.json).
 
     Scenarios mirror the paper's cases (4.2, 6.4); `groupleader synth --list` names them.
@@ -559,8 +566,10 @@ def synth(scenario, out_dir, seed, frames, shake, list_):
         raise click.BadParameter(f"unknown scenario {scenario!r}; one of {', '.join(SCENARIOS)}", param_hint="SCENARIO")
     if out_dir is None:
         raise click.UsageError("missing --out DIR")
-    out = render_scenario(scenario, Path(out_dir), seed=seed, frames=frames, params=SynthParams(shake_px=shake))
-    click.echo(f"{scenario} (seed {seed}) -> {out}: video.mp4, gt.csv, scene.json")
+    out = render_scenario(scenario, Path(out_dir), seed=seed, frames=frames, params=SynthParams(shake_px=shake),
+                          camera=camera)
+    extra = ", camera.csv" if camera != "still" else ""
+    click.echo(f"{scenario} (seed {seed}) -> {out}: video.mp4, gt.csv, scene.json{extra}")
 
 
 @cli.command()
