@@ -520,13 +520,29 @@ def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, f
 @click.argument("scenario", required=False)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), help="Folder for video.mp4, gt.csv, scene.json.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Scene seed (looks, jitter).")
-@click.option("--frames", type=click.IntRange(min=1), help="Number of frames [default: the scenario's].")
+@click.option("--frames", type=click.IntRange(min=1), help="Number of frames [default: the scenario's / the whole file].")
 @click.option("--shake", type=click.FloatRange(min=0), default=0.0, show_default=True, help="Camera shake in px.")
 @click.option("--list", "list_", is_flag=True, help="List the scenarios and exit.")
-def synth(scenario, out_dir, seed, frames, shake, list_):
+@click.option("--trajectories", type=click.Path(dir_okay=False), help="Render people along this trajectory file "
+              "instead of a scenario: OpenTraj obsmat.txt (with --homography) or MOTChallenge boxes in pixels.")
+@click.option("--background", type=click.Path(dir_okay=False), help="With --trajectories: the scene's image (e.g. "
+              "OpenTraj reference.png); sets the video size.")
+@click.option("--homography", type=click.Path(dir_okay=False), help="With --trajectories: OpenTraj H.txt (image -> world).")
+@click.option("--groups", "groups_file", type=click.Path(dir_okay=False),
+              help="With --trajectories: group lines (OpenTraj groups.txt); their people are members in gt.csv.")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=25.0, show_default=True,
+              help="With --trajectories: frame rate of the video.")
+@click.option("--reference-frame", type=int, help="With --trajectories: the file's frame number the background was "
+              "taken at; the people the file puts there then are inpainted out.")
+@click.option("--source-fps", type=click.FloatRange(min=0, min_open=True),
+              help="With --trajectories: frame rate of the file's frame numbers [default: obsmat 0.4 s per sample, MOT 25].")
+def synth(scenario, out_dir, seed, frames, shake, list_, trajectories, background, homography, groups_file, fps,
+          reference_frame, source_fps):
     """Render a synthetic museum SCENARIO with exact ground truth (video.mp4, gt.csv, scene.json).
 
-    Scenarios mirror the paper's cases (4.2, 6.4); `groupleader synth --list` names them.
+    Scenarios mirror the paper's cases (4.2, 6.4); `groupleader synth --list` names them. With
+    --trajectories FILE --background IMAGE the renderer's figures walk the file's paths over the
+    image instead (gt.csv roles: member for people on a --groups line, non-member otherwise).
     """
     from pathlib import Path
 
@@ -538,8 +554,21 @@ def synth(scenario, out_dir, seed, frames, shake, list_):
         for name, text in SCENARIOS.items():
             click.echo(f"{name:16s} {DEFAULT_FRAMES[name]:4d} frames  {text}")
         return
+    if trajectories is not None:
+        from groupleader.pipeline.synth_tracks import synth_from_trajectories
+
+        if scenario is not None:
+            raise click.UsageError("give a SCENARIO or --trajectories, not both")
+        if background is None or out_dir is None:
+            raise click.UsageError("--trajectories needs --background IMAGE and --out DIR")
+        summary = synth_from_trajectories(trajectories, background=background, out_dir=out_dir,
+                                          homography=homography, groups=groups_file, frames=frames, fps=fps,
+                                          seed=seed, reference_frame=reference_frame, source_fps=source_fps)
+        click.echo(f"{trajectories} (seed {seed}) -> {out_dir}: {summary['frames']} frames, {summary['people']} people; "
+                   "video.mp4, gt.csv, scene.json" + (", groups.txt" if groups_file else ""))
+        return
     if scenario is None:
-        raise click.UsageError("missing SCENARIO (see --list)")
+        raise click.UsageError("missing SCENARIO (see --list) or --trajectories FILE")
     if scenario not in SCENARIOS:
         raise click.BadParameter(f"unknown scenario {scenario!r}; one of {', '.join(SCENARIOS)}", param_hint="SCENARIO")
     if out_dir is None:
