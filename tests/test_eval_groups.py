@@ -186,3 +186,56 @@ def test_evaluate_groups_alone_scores_only_whole_runs_of_the_logic_asked_for(tmp
     assert res.exit_code == 0, res.output
     res = CliRunner().invoke(cli, args + ["--roles", "ours"])
     assert res.exit_code == 2 and "not ours" in res.output
+
+
+def test_video_groups_count_the_people_the_ground_truth_shows_in_the_span(tmp_path):
+    """Hand-built video run, three processed frames. Truth lines 1 2 / 3 4 / 6 7; person 7 is
+    only on ground-truth frame 10, after the run's span. Tracks: 11 -> 1 and 12 -> 2 together,
+    13 -> 3, 15 -> 5, 16 -> 6 alone, 20 a false positive (no GT box) alone; person 4 never detected.
+    People: 1 2 3 4 5 6 and the false positive (7 neither found nor missed).
+    Truth cut: {1,2} {3,4} {5} {6} {fp}; predicted {1,2} {3} {4} {5} {6} {fp}.
+    Pairwise: predicted 12, true 12 34 -> P 1, R 1/2, F1 2/3 (with 7 counted R would be 1/3,
+    with 4 left out R would be 1). Groups@2/3: found {1,2} matches; true {1,2} {3,4} -> P 1, R 1/2.
+    G-MITRE (fake counterparts): recall links {1,2} 1/1, {3,4} 0/1, {5,5'} {6,6'} {fp,fp'} 1 each
+    -> 4/5; precision {1,2} 1/1, {3,3'} 0/1, {4,4'} 0/1, {5,5'} {6,6'} {fp,fp'} 1 each -> 4/6."""
+    import csv
+    import io
+
+    from click.testing import CliRunner
+
+    from groupleader.cli.main import cli
+
+    run = tmp_path / "run"
+    run.mkdir()
+    boxes = {pid: (10 + 60 * pid, 10, 40, 80) for pid in range(1, 8)}
+    det = ["frame,track_id,x,y,w,h,score,role,tag"]
+    gt = ["frame,id,x,y,w,h,role"]
+    groups = ["frame,group_id,track_id,role"]
+    for f in (1, 2, 3):
+        for pid in (1, 2, 3, 4, 5, 6):
+            x, y, w, h = boxes[pid]
+            gt.append(f"{f},{pid},{x},{y},{w},{h},member")
+            if pid != 4:
+                det.append(f"{f},{pid + 10},{x},{y},{w},{h},1.0,member,")
+        det.append(f"{f},20,600,300,40,80,1.0,non-member,")
+        groups += [f"{f},1,11,leader", f"{f},1,12,member"]
+    x, y, w, h = boxes[7]
+    gt.append(f"10,7,{x},{y},{w},{h},member")
+    (run / "detections.csv").write_text("\n".join(det) + "\n")
+    (run / "groups.csv").write_text("\n".join(groups) + "\n")
+    (run / "frames.csv").write_text("frame,time_ns\n1,0\n2,40000000\n3,80000000\n")
+    (tmp_path / "gt.csv").write_text("\n".join(gt) + "\n")
+    (tmp_path / "groups.txt").write_text("1 2\n3 4\n6 7\n")
+    seal_run(run, {"source": "hand-made", "total_frames": 3})
+    res = CliRunner().invoke(cli, ["evaluate", str(run), "--gt", str(tmp_path / "gt.csv"), "--groups",
+                                   str(tmp_path / "groups.txt"), "--format", "csv", "--decimals", "6"])
+    assert res.exit_code == 0, res.output
+    row = next(csv.DictReader(io.StringIO(res.output[res.output.index("Sequence,Pairwise P"):])))
+
+    def val(key):
+        return Fraction(row[key]).limit_denominator(100)  # the CSV holds the ratios as floats
+
+    assert (val("Pairwise P"), val("Pairwise R"), val("Pairwise F1")) == (1, Fraction(1, 2), Fraction(2, 3))
+    assert (val("Groups@2/3 P"), val("Groups@2/3 R")) == (1, Fraction(1, 2))
+    assert (val("G-MITRE P"), val("G-MITRE R")) == (Fraction(4, 6), Fraction(4, 5))
+    assert int(float(row["True groups"])) == 2 and int(float(row["Found groups"])) == 1

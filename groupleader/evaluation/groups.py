@@ -132,13 +132,16 @@ def read_true_groups(path: str | Path) -> TrueGroups:
 @dataclass
 class RunGroups:
     """What a run folder says about groups: ``frame`` (N,), ``group`` (N,), ``track`` (N,) rows of
-    groups.csv, and ``seen`` frame (M,) / ``seen_track`` (M,) rows of detections.csv."""
+    groups.csv, ``seen`` frame (M,) / ``seen_track`` (M,) rows of detections.csv, and the
+    processed ``frames`` (frames.csv; empty when absent)."""
 
     frame: np.ndarray
     group: np.ndarray
     track: np.ndarray
     seen_frame: np.ndarray
     seen_track: np.ndarray
+    #: every frame the run processed (frames.csv), people seen or not: the span scored
+    frames: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
 
 def read_run_groups(run_dir: str | Path) -> RunGroups:
@@ -166,7 +169,9 @@ def read_run_groups(run_dir: str | Path) -> RunGroups:
     g = columns(gpath, ("frame", "group_id", "track_id"))
     d = columns(dpath, ("frame", "track_id"))
     d = d[d[:, 1] >= 0]
-    return RunGroups(g[:, 0], g[:, 1], g[:, 2], d[:, 0], d[:, 1])
+    fpath = run_dir / "frames.csv"
+    processed = columns(fpath, ("frame",))[:, 0] if fpath.is_file() else np.zeros(0, int)
+    return RunGroups(g[:, 0], g[:, 1], g[:, 2], d[:, 0], d[:, 1], processed)
 
 
 def majority_partition(run: RunGroups, *, start: int | None = None, stop: int | None = None) -> Partition:
@@ -325,18 +330,24 @@ class GroupScore:
 
 
 def score_groups(run: RunGroups, truth: TrueGroups, *, name: str = "", window: int | None = None,
-                 id_map: dict[int, int] | None = None) -> GroupScore:
+                 id_map: dict[int, int] | None = None,
+                 present: tuple[np.ndarray, np.ndarray] | None = None) -> GroupScore:
     """Score a run's groups against truth over the whole sequence or per ``window`` frames.
 
     ``id_map``: run track id -> truth id (video runs, whose track ids are the matcher's; tracks
-    without an entry are kept under a negative id so they still count as people)."""
+    without an entry are kept under a negative id so they still count as people).
+    ``present``: (frames, ids) of the ground truth's boxes (video runs). Then the people of a
+    span are everyone the ground truth shows on its frames in the span, found or not (one never
+    detected is in no predicted group: their true pairs are missed), plus the run's tracks; a
+    person the ground truth never shows in the span (the group file covers the whole sequence)
+    is neither found nor missed. Without it the people are the run's tracks only."""
     if id_map is not None:
         def mapped(ids: np.ndarray) -> np.ndarray:
             return np.array([id_map.get(int(t), -1 - int(t)) for t in ids], dtype=int)
 
-        run = RunGroups(run.frame, run.group, mapped(run.track), run.seen_frame, mapped(run.seen_track))
+        run = RunGroups(run.frame, run.group, mapped(run.track), run.seen_frame, mapped(run.seen_track), run.frames)
     score = GroupScore(name)
-    frames = np.r_[run.frame, run.seen_frame]
+    frames = np.r_[run.frame, run.seen_frame, run.frames]
     if not len(frames):
         return score
     first, last = int(frames.min()), int(frames.max())
@@ -344,6 +355,13 @@ def score_groups(run: RunGroups, truth: TrueGroups, *, name: str = "", window: i
     for start, stop in bounds:
         pred = majority_partition(run, start=start, stop=stop)
         people = {p for g in pred for p in g}
+        if present is not None:
+            lo = first if start is None else start
+            hi = last + 1 if stop is None else min(stop, last + 1)
+            inside = (present[0] >= lo) & (present[0] < hi) & (present[1] >= 0)
+            missed = {int(i) for i in present[1][inside]} - people
+            pred = sorted(pred + [frozenset([i]) for i in missed], key=lambda g: min(g))
+            people |= missed
         if not people:
             continue
         stated = None if truth.stated is None else {(a, b) for a, b in truth.stated if a in people and b in people}

@@ -178,8 +178,10 @@ def _group_text(run_dir: Path, groups: Path, gt: Path | None, roles: Path | None
         truth = groups_from_roles(truth_gt)
     else:
         truth = read_true_groups(groups)
+    # video runs: the people of a span are those the ground truth shows on its frames there
+    present = None if gt is None else (truth_gt.frame, truth_gt.ids)
     score = score_groups(read_run_groups(run_dir), truth, name=name or Path(run_dir).name, window=window,
-                         id_map=id_map)
+                         id_map=id_map, present=present)
     notes = [f"group labels: {note}" for note in truth.notes]
     if (note := stated_note(score)) is not None:
         notes.append(note)
