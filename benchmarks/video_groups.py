@@ -103,7 +103,7 @@ def tracks_row(mot: Path, run_dir: Path, groups: Path, gt: Path) -> dict:
     return group_row(run_dir, groups, gt)
 
 
-def one(name: str, work: Path, frames: int, every_frame: bool) -> dict:
+def one(name: str, work: Path, frames: int, every_frame: bool, seed: int = 0, sets: tuple[str, ...] = ()) -> dict:
     src = DATA / name
     out = work / name
     out.mkdir(parents=True, exist_ok=True)
@@ -113,7 +113,7 @@ def one(name: str, work: Path, frames: int, every_frame: bool) -> dict:
         extra = ["--reference-frame", str(REFERENCE_FRAME[name])] if name in REFERENCE_FRAME else []
         cpu = run(["synth", "--trajectories", str(src / "obsmat.txt"), "--background", str(src / "reference.png"),
                    "--homography", str(src / "H.txt"), "--groups", str(src / "groups.txt"), "--frames", str(frames),
-                   "--out", str(video), *extra])
+                   "--seed", str(seed), "--out", str(video), *extra])
         result["synth_cpu_s_per_frame"] = cpu / frames
     scene = json.loads((video / "scene.json").read_text())
     s = scene["source"]
@@ -129,6 +129,10 @@ def one(name: str, work: Path, frames: int, every_frame: bool) -> dict:
     gt_mot = to_mot(video / "gt.csv", out / "gt_mot.txt", id_col="id")
     result["gt_boxes"] = tracks_row(gt_mot, out / "gt_tracks", src / "groups.txt", video / "gt.csv")
     variants = [("fast", ["--fast"])] + ([("every", [])] if every_frame else [])
+    # --set STAGE.FIELD=V: a variant of the video runs, in folders named after it
+    tag = "".join("_" + v.replace("=", "-").replace(".", "-") for v in sets)
+    setargs = [a for v in sets for a in ("--set", v)]
+    variants = [(label + tag, flags + setargs) for label, flags in variants]
     for label, flags in variants:
         rd = out / f"video_{label}"
         if not (rd / "groups.csv").is_file():
@@ -149,11 +153,14 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=1500)
     ap.add_argument("--only", nargs="*", default=list(SEQUENCES))
     ap.add_argument("--every-frame", action="store_true")
+    ap.add_argument("--seed", type=int, default=0, help="synth seed (looks of the figures)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="STAGE.FIELD=V",
+                    help="a parameter of the video runs (repeatable)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     results = []
     for name in a.only:
-        r = one(name, a.work, a.frames, a.every_frame)
+        r = one(name, a.work, a.frames, a.every_frame, a.seed, tuple(a.sets))
         results.append(r)
         print(json.dumps(r, default=float), flush=True)
     if a.json:
