@@ -147,6 +147,31 @@ def one(name: str, work: Path, frames: int, every_frame: bool, seed: int = 0, se
     return result
 
 
+def markdown(results: list[dict]) -> str:
+    """One table: per file, the trajectory-level row, the exact-boxes row and each video row."""
+    head = ("| file | input | det R | det P | IDF1 | pairwise F1 | groups@2/3 F1 | G-MITRE F1 | groups true/found |\n"
+            "|---|---|---|---|---|---|---|---|---|")
+    out = [head]
+
+    def f(v):
+        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.2f}"
+
+    for r in results:
+        rows = [("trajectories (analyze-tracks)", r["traj"], None), ("exact video boxes (analyze-tracks)", r["gt_boxes"], None)]
+        for key in sorted(k for k in r if k.startswith(("fast", "every")) and not k.endswith("_tracks")):
+            rows.append((f"video `{key}`", r[key]["groups"], r[key]))
+            if key + "_tracks" in r:
+                rows.append((f"video `{key}` tracks (analyze-tracks)", r[key + "_tracks"], r[key]))
+        for label, g, v in rows:
+            det = v["det"] if v else None
+            rec = det["matched"] / det["gt_boxes"] if det else None
+            prec = det["matched"] / max(1, det["matched"] + det["false_positives"]) if det else None
+            idf1 = v["mot"].get("idf1") if v else None
+            out.append(f"| {r['name']} | {label} | {f(rec)} | {f(prec)} | {f(idf1)} | {f(g['Pairwise F1'])} | "
+                       f"{f(g['Groups@2/3 F1'])} | {f(g['G-MITRE F1'])} | {g['True groups']}/{g['Found groups']} |")
+    return "\n".join(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--work", type=Path, required=True)
@@ -163,6 +188,7 @@ def main() -> None:
         r = one(name, a.work, a.frames, a.every_frame, a.seed, tuple(a.sets))
         results.append(r)
         print(json.dumps(r, default=float), flush=True)
+    print(markdown(results))
     if a.json:
         a.json.write_text(json.dumps(results, indent=2, default=float) + "\n")
 
