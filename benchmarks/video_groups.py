@@ -144,6 +144,13 @@ def one(name: str, work: Path, frames: int, every_frame: bool, seed: int = 0, se
         # the online role logic replaced by the whole-file pair decision of analyze-tracks
         mot = to_mot(rd / "detections.csv", out / f"tracks_{label}.txt", id_col="track_id")
         result[f"{label}_tracks"] = tracks_row(mot, out / f"tracks_{label}", src / "groups.txt", video / "gt.csv")
+    # finished video runs of earlier calls (other --set variants) join the table without re-running
+    for rd in sorted(out.glob("video_*")):
+        label = rd.name[len("video_"):]
+        if label not in result and (rd / "groups.csv").is_file() and (rd / "params.json").is_file():
+            result[label] = video_row(rd, video / "gt.csv") | {"groups": group_row(rd, src / "groups.txt", video / "gt.csv")}
+            mot = to_mot(rd / "detections.csv", out / f"tracks_{label}.txt", id_col="track_id")
+            result[f"{label}_tracks"] = tracks_row(mot, out / f"tracks_{label}", src / "groups.txt", video / "gt.csv")
     return result
 
 
