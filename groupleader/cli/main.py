@@ -530,8 +530,8 @@ def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, f
 @click.option("--homography", type=click.Path(dir_okay=False), help="With --trajectories: OpenTraj H.txt (image -> world).")
 @click.option("--groups", "groups_file", type=click.Path(dir_okay=False),
               help="With --trajectories: group lines (OpenTraj groups.txt); their people are members in gt.csv.")
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=25.0, show_default=True,
-              help="With --trajectories: frame rate of the video.")
+@click.option("--fps", type=str, default="25", show_default=True,
+              help="With --trajectories: frame rate of the video (frames/s).")
 @click.option("--reference-frame", type=int, help="With --trajectories: the file's frame number the background was "
               "taken at; the people the file puts there then are inpainted out.")
 @click.option("--source-fps", type=click.FloatRange(min=0, min_open=True),
@@ -561,8 +561,11 @@ def synth(scenario, out_dir, seed, frames, shake, list_, trajectories, backgroun
             raise click.UsageError("give a SCENARIO or --trajectories, not both")
         if background is None or out_dir is None:
             raise click.UsageError("--trajectories needs --background IMAGE and --out DIR")
+        from groupleader.io.sources import check_fps
+
         summary = synth_from_trajectories(trajectories, background=background, out_dir=out_dir,
-                                          homography=homography, groups=groups_file, frames=frames, fps=fps,
+                                          homography=homography, groups=groups_file, frames=frames,
+                                          fps=check_fps(fps, trajectories),
                                           seed=seed, reference_frame=reference_frame, source_fps=source_fps)
         click.echo(f"{trajectories} (seed {seed}) -> {out_dir}: {summary['frames']} frames, {summary['people']} people; "
                    "video.mp4, gt.csv, scene.json" + (", groups.txt" if groups_file else ""))

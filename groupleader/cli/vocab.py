@@ -44,6 +44,10 @@ VOCABULARY: dict[str, str] = {
     "number of synthetic frames": "--frames",
     "synthetic camera shake": "--shake",
     "list and exit": "--list",
+    "trajectories to render as video (synth)": "--trajectories",
+    "the scene image trajectories are drawn over (synth)": "--background",
+    "the trajectory file's frame the background was taken at (synth)": "--reference-frame",
+    "frame rate of a trajectory file's frame numbers (synth)": "--source-fps",
     # where things are written
     "a run folder or an output folder (render: the image)": "--out",
     "a runs root holding <video name>/ run folders": "--runs",
