@@ -43,6 +43,7 @@ VOCABULARY: dict[str, str] = {
     "synthetic scenario": "--scenario",
     "number of synthetic frames": "--frames",
     "synthetic camera shake": "--shake",
+    "the synthetic camera's own motion: still, pan or walk (synth)": "--camera",
     "list and exit": "--list",
     "trajectories to render as video (synth)": "--trajectories",
     "the scene image trajectories are drawn over (synth)": "--background",
