@@ -255,7 +255,7 @@ def main(argv=None) -> int:
     ap.add_argument("--readme", type=Path, help=f"rewrite the section '{SECTION[3:]}' of this file")
     args = ap.parse_args(argv)
 
-    from groupleader.evaluation.report import render_markdown, render_text
+    from groupleader.evaluation.formats import render_markdown, render_text
 
     began = time.time()
     synth = synthetic_videos(args.seeds, args.cache, args.scenarios)

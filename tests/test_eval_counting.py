@@ -165,7 +165,7 @@ TABLE2 = [
 
 
 def test_table2_of_the_paper_from_its_counts():
-    from groupleader.evaluation.report import format_cell
+    from groupleader.evaluation.formats import format_cell
 
     evs = [_ev(n, lc, li, mc, mi, total, rate) for n, total, rate, _, _, lc, li, mc, mi, _ in TABLE2]
     df = table2(evs).df
@@ -186,7 +186,7 @@ def test_table2_of_the_paper_from_its_counts():
 
 
 def test_half_up_rounding_matches_table3_video6():
-    from groupleader.evaluation.report import format_cell
+    from groupleader.evaluation.formats import format_cell
 
     # Table 3, Video 6: (9 + 6) / 24 = 62.5 %, printed 63 (Python's round() would give 62)
     assert format_cell(100 * 15 / 24, "pct", 0) == "63"

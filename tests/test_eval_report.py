@@ -11,11 +11,12 @@ from click.testing import CliRunner
 
 from groupleader.cli.main import cli
 from groupleader.core.errors import InputError
+from groupleader.evaluation.formats import render
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.leader import leader_scores
 from groupleader.evaluation.manifest import read_manifest
 from groupleader.evaluation.metrics import evaluate_run
-from groupleader.evaluation.report import all_tables, render, table2
+from groupleader.evaluation.report import all_tables, table2
 from groupleader.pipeline import runner
 
 GT = ("frame,id,x,y,w,h,role,heading_dx,heading_dy\n"

@@ -10,9 +10,10 @@ from pathlib import Path
 import pytest
 
 from groupleader.core.params import to_dict
+from groupleader.evaluation.formats import render
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.metrics import evaluate_run
-from groupleader.evaluation.report import all_tables, compare_table, render, table2
+from groupleader.evaluation.report import all_tables, compare_table, table2
 from groupleader.io.outputs import seal_run
 from groupleader.io.provenance import params_hash
 from groupleader.pipeline.params import AnalyzeParams

@@ -146,8 +146,8 @@ def test_evaluate_no_run_refuses_runs_of_another_mode(tmp_path):
 
 
 def test_default_run_folders_differ_by_role_logic_and_parameters(tmp_path):
-    from groupleader.cli.main import default_run_dir
     from groupleader.evaluation.manifest import read_manifest
+    from groupleader.io.runfolder import default_run_dir
     from groupleader.pipeline.runner import default_runs_dir, manifest_params
 
     paper, ours = AnalyzeParams(), AnalyzeParams().with_overrides({"roles.mode": "ours"})

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from datetime import UTC
-
 import click
 
 from groupleader.cli.vocab import ROLE_LOGICS, Renamed, RoleLogic, VocabCommand
 from groupleader.core.errors import GroupleaderError, InputError
 from groupleader.core.version import __version__
+from groupleader.io.runfolder import default_run_dir
 
 
 class _Group(click.Group):
@@ -90,17 +89,6 @@ def build_params(roles: str | None, state: str | None, sets: tuple[str, ...], pa
     except (KeyError, ValueError, TypeError) as exc:
         # One line naming the setting (click's usage block would add two more).
         raise InputError("--set" if sets or not params_file else params_file, str(exc).strip('"')) from None
-
-
-def default_run_dir(name: str, params, mode: str | None = None) -> _Path:
-    """``runs/<name>-<role logic>-<parameter hash>``: runs of other settings never share it.
-    ``params``: an AnalyzeParams, or what params.json records as ``params`` with the role logic
-    ``mode`` given."""
-    from pathlib import Path
-
-    from groupleader.io.provenance import params_hash
-
-    return Path("runs") / f"{name}-{mode or params.roles.mode}-{params_hash(params)}"
 
 
 @cli.command()
@@ -257,61 +245,10 @@ def inspect(path):
     really decode (and the header's count when it differs, as in a file cut short), size, fps
     and duration. For an image folder or MOT sequence: image count, size and frame rate.
     """
-    from pathlib import Path
+    from groupleader.io.inspect import describe
 
-    from groupleader.core.errors import InputError
-    from groupleader.io.mcap_read import mcap_info
-    from groupleader.io.sources import open_source
-
-    if Path(path).suffix.lower() == ".mcap":
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # damage is printed below as a line of its own
-            info = mcap_info(path)
-        click.echo(f"{info['path']}: MCAP, profile {info['profile'] or '-'}, {info['size_bytes']} bytes, "
-                   f"{info['message_count']} messages" + ("" if info["indexed"] else ", not indexed"))
-        if info["truncated"]:
-            click.echo(f"  truncated: {info['truncated']}")
-        if info["start_ns"] is not None:
-            from datetime import datetime
-
-            utc = datetime.fromtimestamp(info["start_ns"] / 1e9, tz=UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
-            click.echo(f"  time: {info['start_ns'] / 1e9:.3f} .. {info['end_ns'] / 1e9:.3f} s "
-                       f"({info['duration_s']:.3f} s, starts {utc})")
-        for t in info["topics"]:
-            mark = "  [image]" if t["image"] else (f"  [{t['motion']}]" if t["motion"] else "")
-            click.echo(f"  {t['topic']}  {t['schema_name'] or '-'}  {t['message_encoding']}  {t['count']}{mark}")
-        if info["motion_topics"]:
-            click.echo(f"  robot motion: {', '.join(info['motion_topics'])} (not read: analyze estimates the "
-                       "camera's motion from the images, motion.compensate)")
-        return
-    src = open_source(path)
-    first = next(iter(src), None)
-    if first is None:
-        raise InputError(path, "no frame decodes")
-    h, w = first.image.shape[:2]
-    # A MOT sequence is a folder with seqinfo.ini or gt/gt.txt, its frames in img1/ (or, in some
-    # copies, a video beside seqinfo.ini).
-    folder = Path(path)
-    mot = folder.is_dir() and ((folder / "seqinfo.ini").is_file() or (folder / "gt" / "gt.txt").is_file())
-    prefix = f"{path}: MOT sequence, " if mot else f"{src.path}: "
-    if src.kind == "video":
-        from groupleader.io.sources import count_frames
-
-        # The container's count is an estimate that a file cut short still claims: decode to know.
-        header, count = src.total_frames, count_frames(src.path)
-        duration = f"{count / src.fps:.2f} s" if count else "unknown"
-        note = ""
-        if header and header != count:
-            note = f" (the header says {header}" + ("; the file is cut short)" if count < header else ")")
-        click.echo(f"{prefix}{'video ' + src.path.name + ', ' if mot else 'video, '}{count} frames{note}, "
-                   f"{w}x{h}, {src.fps:.3f} fps, duration {duration}")
-    else:
-        where = f"images in {src.path.name}/, " if mot else "image folder, "
-        rate = "" if (folder / "seqinfo.ini").is_file() else " (assumed: no seqinfo.ini gives one)"
-        click.echo(f"{prefix}{where}{src.total_frames} images, {w}x{h} (first image), {src.fps:.3f} fps{rate}")
-
+    for line in describe(path):
+        click.echo(line)
 
 from pathlib import Path as _Path  # noqa: E402  (evaluate/compare take paths)
 
@@ -514,7 +451,7 @@ def batch(manifest, workers, dask_address, out_dir, roles_mode, sampling_rate, f
     Resumable: videos whose run folder is finished with the same parameters are skipped, an
     interrupted one is redone. Run folders are byte-identical to a serial run's.
     """
-    from groupleader.evaluation.report import render
+    from groupleader.evaluation.formats import render
     from groupleader.pipeline.batch import run_batch
     from groupleader.pipeline.evaluate import select_tables
 

@@ -232,3 +232,14 @@ def empty_run_note(out: Path, frames: int, params) -> str | None:
                "(tracking.n_init)")
     where = "its one frame" if frames == 1 else f"any of its {frames} frames"
     return f"note: the run has no person box on {where}, so no roles, groups or leader{why}"
+
+
+def default_run_dir(name: str, params, mode: str | None = None) -> Path:
+    """``runs/<name>-<role logic>-<parameter hash>``: runs of other settings never share it.
+    ``params``: an AnalyzeParams, or what params.json records as ``params`` with the role logic
+    ``mode`` given."""
+    from pathlib import Path
+
+    from groupleader.io.provenance import params_hash
+
+    return Path("runs") / f"{name}-{mode or params.roles.mode}-{params_hash(params)}"

@@ -17,10 +17,11 @@ def run_demo(out_dir: Path, *, scenario: str = "transitory", seed: int = 0, para
     """Render ``scenario`` into ``out_dir/scene``, analyse it into ``out_dir`` and return the
     rendered evaluation (Table 2, then the tables beyond the paper). ``sampling_rate``: default
     that of ``evaluate`` (every labelled frame)."""
+    from groupleader.evaluation.formats import render
     from groupleader.evaluation.gt import read_ground_truth
     from groupleader.evaluation.metrics import evaluate_run
     from groupleader.evaluation.params import EvalParams
-    from groupleader.evaluation.report import all_tables, render
+    from groupleader.evaluation.report import all_tables
     from groupleader.pipeline.video import analyze
     from groupleader.synth.render import render_scenario
 

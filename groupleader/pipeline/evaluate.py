@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from groupleader.core.errors import InputError
+from groupleader.evaluation.formats import render
 from groupleader.evaluation.gt import read_ground_truth
 from groupleader.evaluation.manifest import read_manifest
 from groupleader.evaluation.metrics import VideoEvaluation, evaluate_run
@@ -24,7 +25,6 @@ from groupleader.evaluation.report import (
     detection_table,
     leader_table,
     mot_table,
-    render,
     roles_table,
     table2,
 )
@@ -265,7 +265,7 @@ def compare_command(*, run_dirs: Sequence[Path], gt: Path | None, roles: Path | 
         # no per-video JSON: the variants share video names
         text = render(tables, fmt, decimals=decimals, latex_label=latex_label, latex_env=latex_env)
     elif fmt == "json":
-        from groupleader.evaluation.report import render_json, table_records
+        from groupleader.evaluation.formats import render_json, table_records
 
         table = compare_table(variants)
         import json
