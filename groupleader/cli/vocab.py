@@ -43,6 +43,7 @@ VOCABULARY: dict[str, str] = {
     "synthetic scenario": "--scenario",
     "number of synthetic frames": "--frames",
     "synthetic camera shake": "--shake",
+    "synthetic camera motion (still | pan | walk)": "--camera",
     "list and exit": "--list",
     # where things are written
     "a run folder or an output folder (render: the image)": "--out",
