@@ -154,6 +154,8 @@ def main() -> int:
     ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     ap.add_argument("--fast", action="store_true", help="analyze --fast (HOG every 6th frame)")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--no-other-way", action="store_true",
+                    help="skip the moving scenes with the compensation the other way (ours off, paper on)")
     ap.add_argument("--work", type=Path, default=Path("/tmp/camera_scenes"))
     ap.add_argument("--out", type=Path, help="CSV of every run's figures")
     args = ap.parse_args()
@@ -165,8 +167,11 @@ def main() -> int:
                 if not (d / "gt.csv").is_file():
                     _run(["groupleader", "synth", scenario, "--seed", str(seed), "--camera", camera, "--out", str(d)])
                 for roles in ("ours", "paper"):
+                    if args.no_other_way and roles == "paper" and camera != "still":
+                        jobs.append((scenario, seed, camera, roles, "on"))
+                        continue
                     jobs.append((scenario, seed, camera, roles, "auto"))
-                    if camera != "still":
+                    if camera != "still" and not args.no_other_way:
                         # the same moving scene without compensation (paper's auto is already off)
                         jobs.append((scenario, seed, camera, roles, "off" if roles == "ours" else "on"))
     with ThreadPoolExecutor(args.jobs) as pool:

@@ -84,6 +84,7 @@ class CameraEstimator:
     def reset(self) -> None:
         self._points: np.ndarray | None = None  # (N, 1, 2) float32 corners in the last frame (shrunk)
         self._background: np.ndarray | None = None  # (N,) bool: moved with the camera last frame
+        self._last: np.ndarray | None = None  # the last fit (2x3, shrunk pixels)
 
     def shrink(self, gray: np.ndarray) -> np.ndarray:
         f = self.params.camera_scale
@@ -126,7 +127,7 @@ class CameraEstimator:
         p = self.params
         a = self.shrink(earlier) if small_earlier is None else small_earlier
         b = self.shrink(later) if small_later is None else small_later
-        pts, background = self._points, self._background
+        pts, background, last = self._points, self._background, self._last
         if pts is None or len(pts) < max(p.camera_min_inliers, p.camera_corners // 2):
             new = self._corners(a, exclude, pts)
             if new is not None and len(new):
@@ -136,7 +137,8 @@ class CameraEstimator:
                 pts = new if first else np.concatenate([pts, new])
                 background = np.ones(len(new), bool) if first else np.concatenate(
                     [background, np.zeros(len(new), bool)])
-        self.reset()
+        # the last fit is kept through a frame without one: it tells the wall from a group again
+        self._points, self._background = None, None
         if pts is None or len(pts) < p.camera_min_inliers:
             return None
         moved, status, _ = cv2.calcOpticalFlowPyrLK(a, b, pts, None, winSize=(15, 15), maxLevel=2,
@@ -151,6 +153,13 @@ class CameraEstimator:
             background = np.ones(len(src), bool)  # too little background left: start over from all
         fy, fx = a.shape[0] / earlier.shape[0], a.shape[1] / earlier.shape[1]
         tol = p.camera_ransac_px * fx
+        if last is not None:
+            # A camera speeds up over frames, a person starts at walking pace: when the
+            # background's corners split into two motions (people who stood with the wall start
+            # to walk while the robot turns), the fit follows the one that goes on from the last.
+            going_on = background & (np.hypot(*(dst - src - (src @ last[:, :2].T + last[:, 2] - src)).T) < tol)
+            if int(going_on.sum()) >= p.camera_min_inliers:
+                background = going_on
         fit, inl = cv2.estimateAffinePartial2D(src[background], dst[background], method=cv2.RANSAC,
                                                ransacReprojThreshold=tol, maxIters=500, confidence=0.995,
                                                refineIters=10)
@@ -172,6 +181,7 @@ class CameraEstimator:
         agree = np.hypot(*(d - pred).T) < tol if camera_moved else np.hypot(*d.T) < tol
         self._points = dst.reshape(-1, 1, 2).astype(np.float32)
         self._background = agree
+        self._last = fit
         return step
 
     def moved(self, step: CameraStep | None, shape: tuple[int, int]) -> bool:
