@@ -1,7 +1,7 @@
 """``--roles ours`` must not swing on one box: hand-built track scenarios with known roles.
 
 Each scenario is a failure of the role logic before persons, link hysteresis and group ids
-(benchmarks/README.md "Role stability under small perturbations"): a box or a track id that
+(docs/notebook/2026-12-17-lab-notebook.md "Role stability under small perturbations"): a box or a track id that
 misbehaves on one frame, a pair abreast at two depths, two groups at once.
 """
 
@@ -281,7 +281,7 @@ def logic_after(frames, params):
     return logic
 
 
-SWAP = dataclasses.replace(OURS, ours_swap=0.5)  # off by default (benchmarks/README.md)
+SWAP = dataclasses.replace(OURS, ours_swap=0.5)  # off by default (docs/notebook/2026-12-17-lab-notebook.md)
 
 
 def test_a_track_id_that_took_the_other_walkers_box_at_a_crossing_is_handed_over():
@@ -350,7 +350,7 @@ def ids_swapped_at_a_crossing(swap: bool = True):
     return frames
 
 
-RECLAIM = dataclasses.replace(OURS, ours_reclaim=0.1)  # off by default (benchmarks/README.md)
+RECLAIM = dataclasses.replace(OURS, ours_reclaim=0.1)  # off by default (docs/notebook/2026-12-17-lab-notebook.md)
 
 
 def test_a_walker_whose_id_came_back_on_her_box_at_a_crossing_keeps_her_person():
@@ -446,7 +446,7 @@ def test_the_short_guide_is_named_with_windows_of_half_the_frames():
 @pytest.mark.xfail(strict=True, reason="evidence windows count frames: a velocity over 12 frames, 8 common "
                    "frames to link, 25 judged frames to be front-most; a guide in view for 22 frames is "
                    "never named (TUD-Stadtmitte at every second frame). Windows in seconds break "
-                   "PETS09-S3-MF1 at 7 fps (benchmarks/README.md 'Role stability: every second frame').")
+                   "PETS09-S3-MF1 at 7 fps (docs/notebook/2026-12-17-lab-notebook.md 'Role stability: every second frame').")
 def test_a_guide_in_view_for_22_frames_is_named_leader():
     released = replay(guide_seen_22_frames())
     assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}

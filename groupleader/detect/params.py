@@ -90,7 +90,7 @@ class HOGParams:
     """People detector (paper 3.2): OpenCV HOG + linear SVM (Dalal & Triggs 2005), then NMS.
 
     The paper tuned its settings in "more than 30 training tests" (3.2) without listing them; ours
-    come from the same kind of search on the shared real sequences (benchmarks/README.md, "HOG
+    come from the same kind of search on the shared real sequences (docs/notebook/2026-12-17-lab-notebook.md, "HOG
     tuning"). Arguments of ``cv2.HOGDescriptor.detectMultiScale`` first, then our own steps.
     """
 
@@ -156,7 +156,7 @@ class DetectorParams:
     ("MobileNetV2: Inverted Residuals and Linear Bottlenecks"), a person-only network run by
     OpenCV's DNN module (``groupleader.detect.ssd``; weights: ``groupleader fetch-ssd``). ``union``
     keeps every SSD box and adds the HOG boxes no SSD box overlaps. ``auto`` picks per video
-    (``auto_height``). Figures: benchmarks/README.md "A second detector".
+    (``auto_height``). Figures: docs/notebook/2026-12-17-lab-notebook.md "A second detector".
     """
 
     kind: str = "hog"
@@ -165,11 +165,11 @@ class DetectorParams:
     ssd_weights: str = ""
     #: Network input (width, height) px; the frame is stretched to it. Ours: 400x300 keeps a
     #: 4:3 frame's shape at about the 300x300 the network was trained at; sizes 1 % off move
-    #: every box by a few pixels (404x303: PETS recall -9 to -19 points; benchmarks/README.md
+    #: every box by a few pixels (404x303: PETS recall -9 to -19 points; docs/notebook/2026-12-17-lab-notebook.md
     #: "A second detector"), so use a measured size.
     ssd_input: tuple[int, int] = (400, 300)
     #: Person probability a box needs (ours: 0.18, from the check that chose this network; its
-    #: recall and precision are in benchmarks/README.md "A second detector"; the graph's own
+    #: recall and precision are in docs/notebook/2026-12-17-lab-notebook.md "A second detector"; the graph's own
     #: threshold is 1e-8, which leaves the choice to the user).
     ssd_score: float = 0.18
     #: IoU above which the weaker of two boxes goes: the graph's own non-maximum suppression.
@@ -193,7 +193,7 @@ class DetectorParams:
     union_iou: float = 0.5
     #: ``auto``: SSD runs on the opening ``auto_frames`` frames; when the median height of its
     #: boxes is at least ``auto_height`` of the frame's height (people close to the camera) the
-    #: video gets ``auto_close``, else ``auto_far`` (ours: benchmarks/README.md "A second
+    #: video gets ``auto_close``, else ``auto_far`` (ours: docs/notebook/2026-12-17-lab-notebook.md "A second
     #: detector"). The choice is written to params.json ("resolved").
     auto_frames: int = 5
     auto_height: float = 0.3
@@ -212,7 +212,7 @@ class PipelineParams:
 
     #: Run the leader tracker and heading (paper 5); off leaves leader.csv empty.
     track_leader: bool = True
-    # --- speed options (ours; benchmarks/README.md "Speed"). Each changes results only where
+    # --- speed options (ours; docs/notebook/2026-12-17-lab-notebook.md "Speed"). Each changes results only where
     # its comment says so; evaluate shows what it costs in accuracy.
     #: Run HOG (3.2) on every this-many-th frame, counted from the first frame read; between, boxes
     #: are carried by ``propagate``. Condés et al. 2023 ("Robust Person Identification and
@@ -236,11 +236,11 @@ class PipelineParams:
     #: box of the other by IoU >= this, pairing by overlap is a guess (HOG sees two people as one
     #: box), so HOG also runs on the middle frame between, and each half is paired (and split
     #: again) the same way; the boxes between stay blends, of the pairs found through the middle.
-    #: 0 = off. Ours: measured in benchmarks/README.md "Role stability: --fast at crossings".
+    #: 0 = off. Ours: measured in docs/notebook/2026-12-17-lab-notebook.md "Role stability: --fast at crossings".
     interp_crossing: float = 0.0
     #: ``interp_crossing``: inside a crossing, boxes whose heights differ by more than this factor
     #: are not paired (a box over two people is taller than either). Ours: measured in
-    #: benchmarks/README.md "Role stability: --fast at crossings" (1.3: above the 1.04-1.11 of
+    #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: --fast at crossings" (1.3: above the 1.04-1.11 of
     #: the crossing pairs looked at there, below the 1.78 of the box over two walkers it removes).
     interp_crossing_height: float = 1.3
     #: Where HOG looks: ``frame`` (everywhere, the paper) or ``motion`` (the motion box of 4.1 grown
@@ -250,11 +250,11 @@ class PipelineParams:
     #: after decode, and every output is mapped back to input pixels (``groupleader.detect.resolution``);
     #: 0 = off (full frames, as the paper). Ours: the paper's test videos are VGA-class, where its
     #: HOG finds the visitors; 854 is the width of 480-row 16:9 video, so widescreen input keeps the
-    #: 480 rows of the footage the detector was tuned on (benchmarks/README.md "HOG tuning": the four
+    #: 480 rows of the footage the detector was tuned on (docs/notebook/2026-12-17-lab-notebook.md "HOG tuning": the four
     #: labelled sequences, 640x480 and 768x576, which it leaves unchanged), and HOG at ``upscale``
     #: there still finds people from about 68 of those rows (the 102 px person of its 128 px window
     #: over 1.5). Measured: 1080p --fast at 1.41-1.55x the cost of a 640x480 frame (6.5-7.6x at
-    #: full size), 4K peak 398 MiB (1.2-1.8 GB); benchmarks/README.md "Large input".
+    #: full size), 4K peak 398 MiB (1.2-1.8 GB); docs/notebook/2026-12-17-lab-notebook.md "Large input".
     max_side: int = 854
     #: Threads running HOG on frames in flight (OpenCV releases the GIL). Results are consumed in
     #: frame order, so they do not depend on this; 0 = HOG in the calling thread.
@@ -264,7 +264,7 @@ class PipelineParams:
     #: OpenCV's own worker threads during the run (``cv2.setNumThreads``; restored after), 0 = left
     #: as OpenCV set them (one per core). Ours: with 1, each HOG thread keeps one core and the
     #: stages of the calling thread the other, instead of every small OpenCV call splitting over
-    #: both cores and waiting for the slower half (benchmarks/README.md "--fast at 125 frames/s").
+    #: both cores and waiting for the slower half (docs/notebook/2026-12-17-lab-notebook.md "--fast at 125 frames/s").
     #: Changes no result (tests/test_detect_strategy.py).
     opencv_threads: int = 0
     # Lucas-Kanade propagation (``propagate = "lk"``): OpenCV lk_track.py sample values.

@@ -3,7 +3,7 @@
 "The initial step is to detect all the individuals on the image scene using OpenCV's People
 Detector algorithm [6] with a fine tuning of its parameters" (3.2). The detector is Dalal and
 Triggs' HOG + linear SVM (``cv2.HOGDescriptor_getDefaultPeopleDetector``, a 64x128 window). Our
-tuning on real footage is in ``benchmarks/hog_tuning.py`` and ``benchmarks/README.md``.
+tuning on real footage is in ``benchmarks/hog_tuning.py`` and ``docs/notebook/2026-12-17-lab-notebook.md``.
 
 Boxes leave this module as ``x, y, w, h`` floats in the caller's image coordinates, scaled back
 from whatever resize the detector ran at.

@@ -185,7 +185,7 @@ class SegmentInterpolator:
     - a person found at both ends (t0's box carried forward by a :class:`PointChain` overlaps a
       t1 box by IoU >= ``interp_iou``, pairs chosen by the Hungarian method) gets the straight-line blend
       ``(1 - o / L) * box_t0 + (o / L) * box_t1`` of the two HOG boxes: HOG's error at either
-      end, not the tracker's drift, which grows with o (measured in benchmarks/README.md);
+      end, not the tracker's drift, which grows with o (measured in docs/notebook/2026-12-17-lab-notebook.md);
     - a box found only at t0 is carried forward, and one found only at t1 carried backward, by
       a :class:`PointChain`; over the whole interval when its SVM margin reaches ``interp_confident``
       (a person HOG missed at the other end), else only over the half next to its own detection

@@ -15,7 +15,7 @@ from groupleader.evaluation.params import EvalParams  # noqa: F401  (one import 
 from groupleader.roles.params import RoleParams
 from groupleader.track.params import DSSTParams, HeadingParams, LeaderCheckParams, MatchingParams, TrackingParams
 
-#: ``groupleader analyze --fast`` (ours; benchmarks/README.md "Speed"): HOG on every 6th frame
+#: ``groupleader analyze --fast`` (ours; docs/notebook/2026-12-17-lab-notebook.md "Speed"): HOG on every 6th frame
 #: with the boxes between interpolated from both ends, and the heading flow on a ROI at most 128
 #: px tall. On the four labelled real sequences it finds more of the people than HOG on every
 #: frame (recall +4 points, precision -3: interpolation fills HOG's misses) at 4.7x the speed;
@@ -23,14 +23,14 @@ from groupleader.track.params import DSSTParams, HeadingParams, LeaderCheckParam
 #: 7.4x, at precision -9. Explicit ``--set`` wins.
 FAST = {"pipeline.detect_every": 6, "pipeline.propagate": "interpolate", "heading.max_height": 128}
 
-#: ``groupleader analyze-tracks --pedestrians`` (ours; benchmarks/README.md "Groups on
+#: ``groupleader analyze-tracks --pedestrians`` (ours; docs/notebook/2026-12-17-lab-notebook.md "Groups on
 #: trajectories: standing people and the person tracker on video"): the ``ours`` links for
 #: passers-by on surveillance trajectories rather than a guided group on video. Walking together
 #: within 0.7 heights (1.2 m), standing side by side no evidence (people wait next to strangers),
 #: no evidence before 25 frames of it (1 s at 25 fps; a few steps abreast is chance), and the
 #: file's ids taken as people (no id stitching: trajectories come with their identities).
 #: Groups and roles come from each pair judged on its whole common time (``tracks.groups=pairs``,
-#: benchmarks/README.md "Groups on trajectories: pairs in a crowd"); ``--set tracks.groups=logic``
+#: docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: pairs in a crowd"); ``--set tracks.groups=logic``
 #: gives the frame-by-frame ``ours`` logic with the link settings above. Explicit ``--set`` wins.
 PEDESTRIANS = {"roles.ours_near": 0.7, "roles.ours_social": 0.9, "roles.ours_standing_links": False,
                "roles.ours_min_common": 25, "roles.ours_stitch_gap": 0, "tracks.groups": "pairs",

@@ -66,7 +66,7 @@ class RoleParams:
     exponential_tau: float = 25.0
     # --- ``--roles ours`` (groupleader/roles/ours.py and its parts ours_*.py; ours). Distances and speeds are in
     # units of the person's box height (Hall's proxemics scaled by body height); "tuned" = chosen
-    # on synthetic seeds 0-2 and the real sequences (benchmarks/README.md "Role logics compared").
+    # on synthetic seeds 0-2 and the real sequences (docs/notebook/2026-12-17-lab-notebook.md "Role logics compared").
     #: Hindsight: frame t is released once frame t + latency is seen, with roles decided on all
     #: evidence so far (paper 6.5: roles need "a while longer" of observation). 2 s at 25 fps.
     ours_latency: int = 50
@@ -162,7 +162,7 @@ class RoleParams:
     #: keeps her whatever the box height: the foot's image row fixes the depth on a ground plane,
     #: HOG's box of one body jumps by 20-40 % in height between frames (a partial body at another
     #: pyramid level), and a walker's boxes shrink and grow with depth faster than the median of
-    #: the whole history follows (ours: benchmarks/README.md "Role stability: a box that shrinks,
+    #: the whole history follows (ours: docs/notebook/2026-12-17-lab-notebook.md "Role stability: a box that shrinks,
     #: a box that turns back"; docs/notebook/2026-12-24-mirror-invariance.md: one partial-body box
     #: split a leader in two on a mirrored TUD-Stadtmitte). A stitch just made stays on trial: its
     #: first height mismatch is what undoes a wrong one. This replaces ``ours_recent_boxes`` (the
@@ -183,7 +183,7 @@ class RoleParams:
     #: ``-ours_turn_cos``): two people crossing in one HOG box leave one track id, which the
     #: tracker gives by position, not by person. The box is then that person's since she was
     #: lost (boxes, unreleased frames and her front-most frames handed over). Ours: measured in
-    #: benchmarks/README.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast";
+    #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast";
     #: 0.25-0.5 give the same tables (a lost walker there is predicted 0.15-0.16 heights off), and
     #: above ``ours_stitch`` it cannot stitch. 0: off (default): it helps only with
     #: ``ours_stitch_gap`` 18-20, next to a cliff at 22, and with the gap at 25 it is worse than
@@ -193,24 +193,24 @@ class RoleParams:
     #: where a person seen on the frame before should be, while that person's own track id is
     #: missing or its box lies further than this and twice as far, continues that person: at a
     #: crossing the tracker gave her id to the other walker's box and her box to an id coming
-    #: back from a gap (ours: TUD-Stadtmitte's trailer and the passer-by 9, benchmarks/README.md
+    #: back from a gap (ours: TUD-Stadtmitte's trailer and the passer-by 9, docs/notebook/2026-12-17-lab-notebook.md
     #: "Role stability: every frame, one sequence at a time"). 0: off (default; see that section).
     ours_reclaim: float = 0.0
     #: A pair's frames before both have a velocity are not link evidence (ours: strangers
-    #: crossing near each other on a person's first frames were linked; benchmarks/README.md
+    #: crossing near each other on a person's first frames were linked; docs/notebook/2026-12-17-lab-notebook.md
     #: "Role stability: evidence only once walking directions are known").
     ours_wait_velocity: bool = True
     #: Front-most is judged only on frames where at least this share of the group is in view
     #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
     #: by the detector says nothing about who leads; counting those frames made the second of
     #: a pair the leader, back to the frames where the first still walked ahead of him
-    #: (benchmarks/README.md "Role stability: evidence only once walking directions are known").
+    #: (docs/notebook/2026-12-17-lab-notebook.md "Role stability: evidence only once walking directions are known").
     ours_front_quorum: float = 0.67
     #: Two people standing within ``ours_social`` of each other count as linked on that frame
     #: (Hall's social distance: a group listening to its guide), as do people near each other
     #: before their velocities are known (unless ``ours_wait_velocity``). False: those frames are no evidence either way, so
     #: only walking together links; on surveillance trajectories
-    #: strangers wait side by side (ours: measured in benchmarks/README.md "Groups on
+    #: strangers wait side by side (ours: measured in docs/notebook/2026-12-17-lab-notebook.md "Groups on
     #: trajectories: standing people and the person tracker on video").
     ours_standing_links: bool = True
     #: A linked pair that keeps walking in step (velocities within the ``ours_velocity_rel``
@@ -220,10 +220,10 @@ class RoleParams:
     #: social distance (Hall 1966, "The Hidden Dimension": 1.2-3.7 m). Without it a file of visitors that
     #: stretches behind its guide splits wherever the detector found the tail late, since the
     #: few near frames are outweighed by the in-step frames further apart (ours: measured in
-    #: benchmarks/README.md "Role stability: a file that stretches").
+    #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: a file that stretches").
     ours_keep_apart: float = 2.0
     #: Walking together means one depth (ours: a walker in the near lane of TUD-Campus was linked
-    #: to the far-lane pair; benchmarks/README.md "Role stability: walkers in another lane").
+    #: to the far-lane pair; docs/notebook/2026-12-17-lab-notebook.md "Role stability: walkers in another lane").
     #: True: co-moving compares the image velocities at the pair's mean height, the scale of
     #: their gap, not each at its own (at one pace the image speed grows as 1/depth, so a nearer
     #: walker has the far pair's speed in his own heights per frame, not in theirs); and two
@@ -239,14 +239,14 @@ class RoleParams:
     #: already existed. 8 = ``ours_min_common``, the common frames a pair link needs (ours: on
     #: TUD-Campus HOG finds the leader on under half of the frames and the group forms in the
     #: clip's last 4-9 frames, with 12-22 common sightings in which he walks ahead; 4-12 give
-    #: the same tables; benchmarks/README.md "Role stability: TUD-Campus under a resize").
+    #: the same tables; docs/notebook/2026-12-17-lab-notebook.md "Role stability: TUD-Campus under a resize").
     #: 0: off.
     ours_front_final: int = 8
     #: A lone gesturer (the hard case of 4.2: only the leader detected) leads only while no
     #: group has formed. Once a group of two or more carries the roles, someone standing apart
     #: from it cannot be its leader, even while it has none yet (ours: TUD-Stadtmitte at every
     #: second frame named the man standing at the shop window leader of the walking couple's
-    #: frames; benchmarks/README.md "Role stability: every second frame"). False: the lone
+    #: frames; docs/notebook/2026-12-17-lab-notebook.md "Role stability: every second frame"). False: the lone
     #: gesturer leads whenever no group has a leader.
     ours_lone_needs_no_group: bool = True
     #: A link to a person unseen for more than this many frames stops joining groups once
@@ -255,7 +255,7 @@ class RoleParams:
     #: both are seen, so without it a stranger who walked beside one of a pair for a few
     #: seconds stays in their group for as long as HOG misses that one (``ours_forget``, 150
     #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
-    #: frames 75-300; benchmarks/README.md "Role stability: a stranger kept in a group by a link
+    #: frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
     #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
     #: pair whose partner has no other companion keeps its link: nobody seen contradicts it.
     #: 0: off.
@@ -299,16 +299,16 @@ class TracksParams:
     sample_seconds: float = 0.0
     #: Who decides the groups: ``logic``, the role logic frame by frame; ``pairs``, each pair
     #: judged on all its common time in the file (``groupleader.roles.ours_groups``; ours:
-    #: measured in benchmarks/README.md "Groups on trajectories: pairs in a crowd"), which then
+    #: measured in docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: pairs in a crowd"), which then
     #: also names the roles. ``analyze-tracks --pedestrians`` sets ``pairs``. ``learned``: as
     #: ``pairs``, with the links of a fitted pair classifier (``pair_model`` below; ours:
-    #: measured in benchmarks/README.md "Groups on trajectories: a pair classifier learned on
+    #: measured in docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: a pair classifier learned on
     #: other sequences", where held out it does not beat ``pairs``).
     groups: str = "logic"
     #: ``groups=pairs``: walking together = within this many body heights of each other
     #: (0.88 x 1.7 m = 1.5 m, Hall's 1966 "The hidden dimension" personal distance, far phase,
     #: 0.75-1.2 m, plus the spread of groups of 3-6 in a crowd; ours: measured in
-    #: benchmarks/README.md "Groups on trajectories: pairs in a crowd") ...
+    #: docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: pairs in a crowd") ...
     pair_near: float = 0.88
     #: ... on frames on which either walks faster than this (heights/s; 0.18 x 1.7 m = 0.3 m/s,
     #: a quarter of the 1.2-1.4 m/s of free walking, Knoblauch et al. 1996, "Field studies of
@@ -327,7 +327,7 @@ class TracksParams:
     #: ... or, for a pair whose median distance while together is over this many heights
     #: (0.59 x 1.7 m = 1.0 m, inside Hall's personal distance, far phase, 0.75-1.2 m), for at
     #: least ``pair_far_seconds`` (ours: strangers in step at 1.1-1.5 m for 2-8 s; measured in
-    #: benchmarks/README.md "Groups on trajectories: pairs in a crowd").
+    #: docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: pairs in a crowd").
     pair_close: float = 0.59
     pair_far_seconds: float = 6.0
     #: A wide tier for people the tiers above leave alone: a person with no link of their own
@@ -336,7 +336,7 @@ class TracksParams:
     #: the velocity tolerance above; it never merges two groups of the tiers above (0 = off).
     #: Ours: groups of 3-6 in a crowd keep 1.5-2.5 m apart while walking for 10 s and more, two
     #: groups abreast or a stranger in their flow for that long would be merged by a wide link
-    #: between groups (measured in benchmarks/README.md "Groups on trajectories: groups that
+    #: between groups (measured in docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: groups that
     #: walk apart"); 1.47 x 1.7 m = 2.5 m is past Hall's 1966 ("The hidden dimension") social
     #: distance, close phase (1.2-2.1 m), so only the long time in step tells.
     pair_wide_near: float = 0.0
@@ -347,7 +347,7 @@ class TracksParams:
     #: ``pair_tau`` or more. Candidates: pairs that come within this many heights once
     #: (1.76 x 1.7 m = 3.0 m, past Hall's 1966 "The hidden dimension" social distance, close
     #: phase, 1.2-2.1 m; ours: ETH's spread groups keep 1.5-2.5 m, measured in
-    #: benchmarks/README.md "Groups on trajectories: groups that walk apart") ...
+    #: docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: groups that walk apart") ...
     pair_learned_reach: float = 1.76
     #: ... the wide feature's distance (heights; 2.5 m, the wide tier's, same section) ...
     pair_learned_wide: float = 1.47

@@ -24,7 +24,7 @@ class SynthParams:
     #: differencing (4.1) must threshold it away, small enough not to hide a gesture.
     noise_sigma: float = 2.0
     #: Lens blur before the noise, Gaussian std in px (ours): without it the figures' hard
-    #: polygon edges plus white noise cost default HOG ~10 points of recall (benchmarks/README).
+    #: polygon edges plus white noise cost default HOG ~10 points of recall (docs/notebook/2026-12-17-lab-notebook.md).
     blur_sigma: float = 0.7
     #: Camera shake amplitude in px (0 = tripod, as the paper's fixed camera); integer offsets.
     shake_px: float = 0.0

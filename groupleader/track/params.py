@@ -42,7 +42,7 @@ class DSSTParams:
     max_chip_area: int = 2048
     # Lab a*, b* cell means / 100 x this, added to the translation features, L replacing grey
     # (ours; Danelljan 2014 and dlib: grey only). Colour separates crossing pedestrians: overall
-    # AUC 0.373 without, 0.387-0.412 with weights 1.5-2.5 (benchmarks/README.md). 0 = grey only.
+    # AUC 0.373 without, 0.387-0.412 with weights 1.5-2.5 (docs/notebook/2026-12-17-lab-notebook.md). 0 = grey only.
     color_weight: float = 2.0
     # Scale filter.
     n_scales: int = 33  # S, Danelljan 2014; dlib: 32
@@ -62,7 +62,7 @@ class DSSTParams:
     psr_threshold: float = 3.0
     reinit_iou: float = 0.3  # a given leader box overlapping the tracked one less than this ...
     #: ... on this many consecutive frames re-initialises (0: never). 0 (ours: measured in
-    #: benchmarks/README.md "Leader tracker follows its leader"): the paper's 5.1 feeds the tracker
+    #: docs/notebook/2026-12-17-lab-notebook.md "Leader tracker follows its leader"): the paper's 5.1 feeds the tracker
     #: the first leader box only; a leader box of the same track elsewhere is, with nearest-box
     #: matching, mostly that id handed to a neighbour (paper mode on pets09-s3mf1 0.150 -> 0.275,
     #: tud-campus 0.155 -> 0.224 mean IoU with the labelled leader; 5 before). A leader box of
@@ -79,7 +79,7 @@ class LeaderCheckParams:
     the filter has adapted to it (the DSST update of Danelljan et al. 2014, "Accurate scale
     estimation for robust visual tracking", learns whatever the box holds), so it is not enough.
     Thresholds measured on the 28 real tracks of ``benchmarks/tracker.py``, tuned on
-    pets09-s3mf1 and tud-stadtmitte (benchmarks/README.md "Leader track integrity")."""
+    pets09-s3mf1 and tud-stadtmitte (docs/notebook/2026-12-17-lab-notebook.md "Leader track integrity")."""
 
     #: A person box "covers" the tracked box when their IoU reaches this (0.3: the loose overlap
     #: of SORT-style association, Bewley et al. 2016, "Simple online and realtime tracking").
@@ -95,7 +95,7 @@ class LeaderCheckParams:
     #: others, not a box left on the background). 0: no such test. On the tuning pair
     #: pets09-s3mf1 / tud-stadtmitte the leader's track was never seen closer than 0.6 heights on
     #: a frame the tracker had left him; 0.4 loses no failure frame there (0.5 one, 0.6 five).
-    #: Ours: benchmarks/README.md "Leader goals: the unseen pair and paper mode on S3-MF1".
+    #: Ours: docs/notebook/2026-12-17-lab-notebook.md "Leader goals: the unseen pair and paper mode on S3-MF1".
     beside_heights: float = 0.4
     #: Lost after this many consecutive frames on which the leader's track is seen elsewhere.
     elsewhere_frames: int = 3
@@ -106,7 +106,7 @@ class LeaderCheckParams:
     #: moves < 0.1 heights a frame; the matcher accepts up to 0.75 (MatchingParams.max_distance).
     #: None: off. Not applied to the Kalman person tracker's ids (``matching.kind`` kalman, the
     #: default of ``ours``): they jump only when it re-identifies the same person; on its tracks
-    #: the check raised 153 false alarms on pets09-s2l1 (benchmarks/README.md "Leader tracker
+    #: the check raised 153 false alarms on pets09-s2l1 (docs/notebook/2026-12-17-lab-notebook.md "Leader tracker
     #: follows its leader").
     jump_heights: float | None = 0.35
     #: A leader box of the same track away from the tracked box re-acquires the track only if it
@@ -123,12 +123,12 @@ class LeaderCheckParams:
     #: track lost for good (paper mode pets09-s3mf1 0.275 mean IoU with the labelled leader, 46 %
     #: of the frames reported; ours 0.765 -> 0.343), with ``recover_similarity`` 0.3 it lifts
     #: paper mode there to 0.637 and keeps ours at 0.765, but 0.25 or 0.4 give 0.275 again
-    #: (benchmarks/README.md "Leader tracker follows its leader"): too narrow to be a default.
+    #: (docs/notebook/2026-12-17-lab-notebook.md "Leader tracker follows its leader"): too narrow to be a default.
     follow_role_box: bool = True
     #: Lost after this many consecutive frames with the PSR below ``DSSTParams.psr_threshold``
     #: (1: on the first). 2 rides out the one-frame dip of an occluding passer-by in paper mode
     #: on pets09-s3mf1 (0.275 -> 0.587) but keeps `ours` there on a neighbour for 45 frames after
-    #: a one-frame dip that was a real loss (0.765 -> 0.439; benchmarks/README.md "Leader tracker
+    #: a one-frame dip that was a real loss (0.765 -> 0.439; docs/notebook/2026-12-17-lab-notebook.md "Leader tracker
     #: follows its leader"), so 1.
     psr_frames: int = 1
     #: ... or this many when the only leader box to re-acquire from is disputed: its track id is
@@ -136,7 +136,7 @@ class LeaderCheckParams:
     #: not overlap the tracked box (IoU < ``DSSTParams.reinit_iou``). The tracker of paper 5.1
     #: follows its leader once chosen; a passer-by occluding him dips the PSR for one or two
     #: frames (pets09-s3mf1, paper mode: 1 below ``psr_threshold`` 3, 2 below 3.5 or 4). Ours:
-    #: measured in benchmarks/README.md "Leader goals: the unseen pair and paper mode on S3-MF1".
+    #: measured in docs/notebook/2026-12-17-lab-notebook.md "Leader goals: the unseen pair and paper mode on S3-MF1".
     psr_disputed_frames: int = 3
     #: While lost, with no leader box of the role logic to re-acquire from (or only one whose id
     #: slid onto someone else), a person box near where the track was lost that looks at least
@@ -148,10 +148,10 @@ class LeaderCheckParams:
     recover_heights: float = 1.0
     #: Lost after this many consecutive frames with no person box covering the tracked box and
     #: fewer than ``still_motion`` of its pixels changed (a box resting on still background).
-    still_frames: int = 12  # tuned: 8-20 within 0.6 points of false alarms (benchmarks/README.md)
+    still_frames: int = 12  # tuned: 8-20 within 0.6 points of false alarms (docs/notebook/2026-12-17-lab-notebook.md)
     #: A still, uncovered box counts against the track only while it looks less like the leader
     #: did on the first frame than this (DSSTTracker.likeness, the box's own cells; 1.0: always
-    #: counts). 0.3 (ours: benchmarks/README.md "Leader tracker follows its leader"): where the
+    #: counts). 0.3 (ours: docs/notebook/2026-12-17-lab-notebook.md "Leader tracker follows its leader"): where the
     #: likeness of the frames on the target (10th percentile 0.29 / 0.32) and off it (90th
     #: percentile 0.39 / 0.34) cross on the tuning pair pets09-s3mf1 / tud-stadtmitte.
     still_similarity: float = 0.3
@@ -172,7 +172,7 @@ class LeaderCheckParams:
     #: Lost once more than this share of the tracked box lies outside the frame: the leader
     #: walked out of view, and a correlation filter's box follows him off the edge (the image is
     #: padded there) instead of stopping. None: not checked. Ours: measured in
-    #: benchmarks/README.md "Leader goals: the unseen pair and paper mode on S3-MF1".
+    #: docs/notebook/2026-12-17-lab-notebook.md "Leader goals: the unseen pair and paper mode on S3-MF1".
     outside_share: float | None = 0.5
     #: The role logic has no leader once no box has carried the role ``leader`` for this many
     #: consecutive frames (one heading interval, paper 4.2/5.1), or at once when the leader's
@@ -275,7 +275,7 @@ class TrackingParams:
     #: track_buffer = 30 frames; SORT's max_age = 1; Deep SORT's max_age = 70). 45 (ours): IDF1
     #: 69.7 -> 72.3 and ID switches 20 -> 21 on the four real sequences, the held-out two's mean
     #: over the upscale sweep 69.8 -> 71.1, role accuracy over the sweep unchanged
-    #: (benchmarks/README.md "Person tracker: how long a lost person is predicted").
+    #: (docs/notebook/2026-12-17-lab-notebook.md "Person tracker: how long a lost person is predicted").
     max_lost: int = 45
     #: Frames a lost person may stay away and still get their id back by appearance; after
     #: this they are forgotten and come back with a new id (ours; Deep SORT keeps 70 frames).
@@ -292,20 +292,20 @@ class TrackingParams:
     #: another pyramid level), and a box gated out of its person's track started a double of
     #: them. 2 (3 and 5 alike): IDF1 on the tuning sequences unchanged (74.0 over hog.upscale
     #: 1.48-1.50), on the two others +2.2 IDF1 and 3 switches fewer a point (measured in
-    #: benchmarks/README.md section "Person tracker: where identities switched").
+    #: docs/notebook/2026-12-17-lab-notebook.md section "Person tracker: where identities switched").
     gate_height_noise: float = 2.0
     #: Observation-centric recovery (Cao et al. 2023, "Observation-centric SORT: rethinking SORT
     #: for robust multi-object tracking", OC-SORT: IoU 0.3): a person left unmatched is matched
     #: to a remaining box overlapping the box they were last seen with by at least this IoU, as
     #: the velocity estimated before an occlusion carries the prediction past where they stopped.
     #: 1.0 = off. 0.5: tuning sequences unchanged, 0.3 and 0.4 no better (ours: measured in
-    #: benchmarks/README.md section "Person tracker: where identities switched").
+    #: docs/notebook/2026-12-17-lab-notebook.md section "Person tracker: where identities switched").
     recover_iou: float = 0.5
     #: No track is started from a box overlapping a box matched this frame, the prediction of a
     #: person lost at most ``max_lost`` frames, or a box starting a track this frame, by more
     #: than this IoU (ours): HOG often finds one body twice. 1.0 = off: at 0.5 it removed 2-7
     #: switches a sequence alone, but none left by ``gate_height_noise`` and ``recover_iou``
-    #: (measured in benchmarks/README.md section "Person tracker: where identities switched").
+    #: (measured in docs/notebook/2026-12-17-lab-notebook.md section "Person tracker: where identities switched").
     birth_iou: float = 1.0
     #: Assignment cost = (1 - IoU) + centre_weight * centre distance / box height
     #: + appearance_weight * Bhattacharyya distance; pairs costing more than ``max_cost`` are not
@@ -315,7 +315,7 @@ class TrackingParams:
     #: 0: appearance only re-identifies. 0.3 (ours): on the tuning sequences over hog.upscale
     #: 1.48-1.50, 1.7 fewer switches and +0.5 IDF1 (0.2 and 0.4-0.5 no better; before the
     #: duplicate-track fixes 0.5 changed IDF1 by under half a point), measured in
-    #: benchmarks/README.md section "Person tracker: where identities switched". It also moves
+    #: docs/notebook/2026-12-17-lab-notebook.md section "Person tracker: where identities switched". It also moves
     #: `ours` role accuracy with ``--fast`` (same section).
     appearance_weight: float = 0.3
     max_cost: float = 1.2
