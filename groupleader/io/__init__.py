@@ -6,5 +6,5 @@ SHA-256, ``"partial": true`` until a run ends); a run folder is whole or marked 
 output never overwrites an input, two runs never share a folder. Frames from 1, boxes in input
 pixels. Modules: ``sources`` (video, image folders, MOT sequences, MCAP topics), ``mcap_read``,
 ``mcap_write``, ``mcap_io``, ``outputs`` (the run writer), ``runfolder`` (partial runs, their
-messages), ``provenance`` (hashes, atomic writes), ``replay`` (a run folder read back).
+messages), ``provenance`` (hashes, atomic writes), ``replay`` (a run folder read back), ``inspect`` (what a recording holds).
 """
