@@ -546,7 +546,8 @@ def main(argv: list[str] | None = None) -> int:
                                               args.manifest))
     print(f"copies ready ({time.perf_counter() - began:.0f} s)", file=sys.stderr, flush=True)
 
-    # 2. runs: one job per (sequence, pixel family), the costliest (new pixels, big frames) first
+    # 2. runs: one job per (sequence, pixel family); copies in the order --copies gives them (so
+    # an interrupted suite has whole copies), the costliest sequence first within a copy
     jobs = []
     for s in sequences:
         families: dict[str, list[str]] = {}
@@ -556,7 +557,9 @@ def main(argv: list[str] | None = None) -> int:
             jobs.append({"sequence": s, "family": fam, "copies": members, "manifests": manifests,
                          "modes": args.modes, "speeds": args.speeds, "extra": extra, "cache": str(args.cache)})
     pixels = {(f["copy"], f["sequence"]): f["frames"] * f["size"][0] * f["size"][1] for f in facts}
-    jobs.sort(key=lambda j: (j["family"] == "original", -pixels.get((j["copies"][0], j["sequence"]), 0)))
+    asked = list(dict.fromkeys(args.copies))
+    jobs.sort(key=lambda j: (j["family"] == "original", min(asked.index(c) for c in j["copies"]),
+                             -pixels.get((j["copies"][0], j["sequence"]), 0)))
     records: list[dict] = []
 
     def keep(recs: list[dict]) -> None:
