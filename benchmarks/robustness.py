@@ -512,21 +512,10 @@ def main(argv: list[str] | None = None) -> int:
             args.markdown.write_text(text, encoding="utf-8")
         return 0
 
-    from benchmarks.stability import parse_set
-    from groupleader.evaluation.manifest import read_manifest
-    from groupleader.pipeline.params import AnalyzeParams
+    from benchmarks.stability import checked_arguments
 
-    extra = parse_set(args.set)
-    try:
-        AnalyzeParams().with_overrides(extra)
-    except (KeyError, ValueError, TypeError) as exc:
-        raise SystemExit(f"error: --set: {str(exc).strip(chr(34))}") from None
-    manifest = read_manifest(args.manifest)
+    extra, manifest, sequences = checked_arguments(args)
     names = [v.name for v in manifest.videos]
-    sequences = args.sequences or names
-    unknown = sorted(set(sequences) - set(names))
-    if unknown:
-        raise SystemExit(f"error: unknown sequences {unknown}; the manifest has {names}")
     copies = [c.name for c in COPIES if c.name in args.copies]
     began = time.perf_counter()
     load_before = machine()

@@ -249,6 +249,26 @@ def parse_set(items: list[str]) -> dict:
     return out
 
 
+def checked_arguments(args):
+    """``--set`` parsed and checked, the manifest, and the ``--sequences`` it holds (all by default);
+    a bad value stops with one line (shared by this script and robustness.py)."""
+    from groupleader.evaluation.manifest import read_manifest
+    from groupleader.pipeline.params import AnalyzeParams
+
+    extra = parse_set(args.set)
+    try:
+        AnalyzeParams().with_overrides(extra)
+    except (KeyError, ValueError, TypeError) as exc:
+        raise SystemExit(f"error: --set: {str(exc).strip(chr(34))}") from None
+    manifest = read_manifest(args.manifest)
+    names = [v.name for v in manifest.videos]
+    sequences = args.sequences or names
+    unknown = sorted(set(sequences) - set(names))
+    if unknown:
+        raise SystemExit(f"error: unknown sequences {unknown}; the manifest has {names}")
+    return extra, manifest, sequences
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--manifest", type=Path, default=ROOT / "datasets" / "real.toml")
@@ -269,21 +289,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--label", default="", help="a heading line for the readme section")
     args = ap.parse_args(argv)
 
-    from groupleader.evaluation.manifest import read_manifest
 
-    extra = parse_set(args.set)
-    from groupleader.pipeline.params import AnalyzeParams
-
-    try:
-        AnalyzeParams().with_overrides(extra)
-    except (KeyError, ValueError, TypeError) as exc:
-        raise SystemExit(f"error: --set: {str(exc).strip(chr(34))}") from None
-    manifest = read_manifest(args.manifest)
-    names = [v.name for v in manifest.videos]
-    sequences = args.sequences or names
-    unknown = sorted(set(sequences) - set(names))
-    if unknown:
-        raise SystemExit(f"error: unknown sequences {unknown}; the manifest has {names}")
+    extra, manifest, sequences = checked_arguments(args)
     jobs = [{"manifest": str(args.manifest), "sequence": s, "upscale": u, "modes": args.modes,
              "speeds": args.speeds, "extra": extra, "leader": args.leader, "cache": str(args.cache),
              "runs": str(args.runs or args.cache / "runs"), "no_cache": args.no_cache} for u in args.upscales for s in sequences]

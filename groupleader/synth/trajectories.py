@@ -36,7 +36,7 @@ import numpy as np
 from groupleader.core.errors import InputError, ProcessingError
 from groupleader.core.types import MEMBER, NON_MEMBER
 from groupleader.synth.figure import FigureStyle, Pose, draw_labels, patch_box
-from groupleader.synth.render import GT_COLUMNS, format_gt_row
+from groupleader.synth.render import GT_COLUMNS, _write_atomic, format_gt_row
 from groupleader.synth.scenarios import random_style
 
 #: Body-size factor per person (x the 1.7 m body the heights assume): 1.53-1.84 m, about the
@@ -290,15 +290,10 @@ def write_path_video(scene: PathScene, out_dir: Path, *, source: dict, groups_te
                 lines.append(f"{k}" + "," * (len(GT_COLUMNS) - 1))
     finally:
         writer.release()
-    _write(out_dir / "gt.csv", "\n".join(lines) + "\n")
+    _write_atomic(out_dir / "gt.csv", "\n".join(lines) + "\n")
     if groups_text is not None:
-        _write(out_dir / "groups.txt", groups_text)
-    _write(out_dir / "scene.json", json.dumps(describe(scene, source), indent=2) + "\n")
+        _write_atomic(out_dir / "groups.txt", groups_text)
+    _write_atomic(out_dir / "scene.json", json.dumps(describe(scene, source), indent=2) + "\n")
     os.replace(partial, video)
     return out_dir
 
-
-def _write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text)
-    os.replace(tmp, path)
