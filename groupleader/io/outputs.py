@@ -47,11 +47,11 @@ DETECTION_COLUMNS = ["frame", "track_id", "x", "y", "w", "h", "score", "role", "
 MOTION_COLUMNS = ["frame", "x", "y", "w", "h"]
 FRAME_COLUMNS = ["frame", "time_ns"]
 GROUP_COLUMNS = ["frame", "group_id", "track_id", "role"]
-#: ``source``: tracker / detection (a box) or lost / none (empty box, psr and heading fields).
 #: ``camera.csv``, written only when the camera was found to move (``motion.compensate``): the
 #: camera's estimated similarity from the frame before (x' = scale R(rotation) x + (tx, ty)), the
 #: corners that agreed with it, and whether the frame was compensated.
 CAMERA_COLUMNS = ["frame", "compensated", "scale", "rotation_deg", "tx", "ty", "inliers"]
+#: ``source``: tracker / detection (a box) or lost / none (empty box, psr and heading fields).
 LEADER_COLUMNS = ["frame", "source", "track_id", "x", "y", "w", "h", "psr", "lost", "heading_dx", "heading_dy",
                   "magnitude"]
 
