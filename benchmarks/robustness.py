@@ -52,8 +52,6 @@ import argparse
 import hashlib
 import json
 import math
-import os
-import platform
 import shutil
 import sys
 import time
@@ -470,19 +468,6 @@ def render(records: list[dict], copies: list[str], sequences: list[str], modes: 
     return "\n".join(parts)
 
 
-def machine() -> str:
-    model = "?"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    load = "/".join(f"{x:.1f}" for x in os.getloadavg())
-    return f"{platform.machine()}, nproc {os.cpu_count()}, {model}, load {load}, Python {platform.python_version()}"
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--manifest", type=Path, default=ROOT / "datasets" / "real.toml")
@@ -512,6 +497,7 @@ def main(argv: list[str] | None = None) -> int:
             args.markdown.write_text(text, encoding="utf-8")
         return 0
 
+    from benchmarks.speed import machine
     from benchmarks.stability import checked_arguments
 
     extra, manifest, sequences = checked_arguments(args)
@@ -567,7 +553,7 @@ def main(argv: list[str] | None = None) -> int:
             keep(run_job(job))
     text = render(records, copies, sequences, args.modes, args.speeds)
     head = (f"Command: `PYTHONPATH=. python benchmarks/robustness.py {' '.join(argv if argv is not None else sys.argv[1:])}`"
-            f"\n\nMachine: {load_before} at the start; {time.perf_counter() - began:.0f} s wall"
+            f"\n\nMachine: {load_before}; {time.perf_counter() - began:.0f} s wall"
             + (f"; --set {' '.join(args.set)}" if args.set else "") + "\n")
     print(head)
     print(text)
