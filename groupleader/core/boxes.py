@@ -69,3 +69,13 @@ def assign(iou: np.ndarray, *, iou_threshold: float = 0.5) -> np.ndarray:
 
 #: Cost of a forbidden pair; above the total cost of any allowed assignment (each <= 1).
 _FORBIDDEN = 1e6
+
+
+def map_xywh(xywh: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """(N, 4) ``x, y, w, h`` boxes through a similarity or affine map ``m`` ((2, 3) or (3, 3)):
+    the box of the two mapped corners (a camera's roll is small enough that the box of those two
+    stands for the box of all four)."""
+    xywh = np.asarray(xywh, dtype=float).reshape(-1, 4)
+    a, b = xywh[:, :2], xywh[:, :2] + xywh[:, 2:]
+    a2, b2 = a @ m[:2, :2].T + m[:2, 2], b @ m[:2, :2].T + m[:2, 2]
+    return np.hstack([a2, b2 - a2])

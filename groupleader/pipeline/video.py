@@ -18,6 +18,7 @@ stay in each frame's own pixels.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import os
 import signal
@@ -29,10 +30,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from groupleader.core.boxes import map_xywh
 from groupleader.core.errors import GroupleaderError
 from groupleader.core.params import to_dict
 from groupleader.core.progress import progress_bar
-from groupleader.core.types import LEADER, Frame, FrameResult
+from groupleader.core.types import LEADER, Frame, FrameResult, MotionBox
 from groupleader.detect import detectors
 from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate
 from groupleader.detect.people import PeopleDetector
@@ -272,25 +274,18 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
 
 
 def _mapped(dets, m: np.ndarray):
-    """``dets`` with its boxes through the 3x3 similarity ``m`` (corners mapped: no roll to speak
-    of, so the box of the two corners)."""
-    import dataclasses
-
-    xywh = dets.xywh
-    if not len(xywh):
+    """``dets`` with its boxes through the 3x3 similarity ``m``."""
+    if not len(dets.xywh):
         return dets
-    a, b = xywh[:, :2], xywh[:, :2] + xywh[:, 2:]
-    a2, b2 = a @ m[:2, :2].T + m[:2, 2], b @ m[:2, :2].T + m[:2, 2]
-    return dataclasses.replace(dets, xywh=np.hstack([a2, b2 - a2]))
+    return dataclasses.replace(dets, xywh=map_xywh(dets.xywh, m))
 
 
 def _mapped_box(box, m: np.ndarray):
+    """A motion box through the 3x3 similarity ``m``, in whole pixels."""
     if box is None:
         return None
-    from groupleader.core.types import MotionBox
-
-    (x0, y0), (x1, y1) = np.array([[box.x, box.y], [box.x + box.w, box.y + box.h]], float) @ m[:2, :2].T + m[:2, 2]
-    return MotionBox(int(round(x0)), int(round(y0)), max(1, int(round(x1 - x0))), max(1, int(round(y1 - y0))))
+    x0, y0, w, h = map_xywh(np.array([box.x, box.y, box.w, box.h], float), m)[0]
+    return MotionBox(int(round(x0)), int(round(y0)), max(1, int(round(w))), max(1, int(round(h))))
 
 
 class Terminated(GroupleaderError):
