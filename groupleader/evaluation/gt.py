@@ -285,18 +285,25 @@ def read_mot(path: str | Path, roles: str | Path | RoleTable | None = None) -> G
     return _mot_rows(path, table)
 
 
+def mot_row(fields: list[str], path: Path, line: int | None, *, kind: str = "MOT rows") -> tuple[int, int, float, float, float, float]:
+    """``frame, id, x, y, w, h`` of one MOTChallenge row (6 to 10 fields: a ``gt.txt`` or another
+    tracker's result), checked: 1-based frame, positive box size."""
+    if not 6 <= len(fields) <= 10:
+        raise InputError(path, f"{kind} have 6 to 10 fields (frame,id,x,y,w,h,conf,...), got {len(fields)}", line=line)
+    frame = parse_number(fields[0], path, line, "frame", integer=True)
+    pid = parse_number(fields[1], path, line, "id", integer=True)
+    x, y, w, h = (parse_number(fields[i], path, line, c) for i, c in zip(range(2, 6), "xywh"))
+    _check_box(path, line, frame, w, h)
+    return frame, pid, x, y, w, h
+
+
 def _mot_rows(path: Path, table: RoleTable | None) -> GroundTruth:
     labelled: set[int] = set()
     seen: set[int] = set()
     rows = []
     uncovered: dict[int, int] = {}
     for line, fields in csv_rows(path):
-        if not 6 <= len(fields) <= 10:
-            raise InputError(path, f"MOT rows have 6 to 10 fields (frame,id,x,y,w,h,conf,...), got {len(fields)}", line=line)
-        frame = parse_number(fields[0], path, line, "frame", integer=True)
-        pid = parse_number(fields[1], path, line, "id", integer=True)
-        x, y, w, h = (parse_number(fields[i], path, line, c) for i, c in zip(range(2, 6), "xywh"))
-        _check_box(path, line, frame, w, h)
+        frame, pid, x, y, w, h = mot_row(fields, path, line)
         labelled.add(frame)
         seen.add(pid)
         if len(fields) > 6 and fields[6] and parse_number(fields[6], path, line, "conf") == 0:
@@ -384,21 +391,25 @@ def read_cvat(path: str | Path) -> GroundTruth:
 # --- detection -----------------------------------------------------------------------------
 
 
-def detect_format(path: Path) -> str:
-    """``"cvat"``, ``"native"`` or ``"mot"`` from the file's name and first line."""
-    if path.suffix.lower() == ".xml":
-        return "cvat"
+def first_line(path: Path) -> str:
+    """The first line of a text file that is neither blank nor a '#' comment ("" when none)."""
     try:
         with open(path, encoding="utf-8-sig") as fh:
-            head = ""
             for raw in fh:
                 if raw.strip() and not raw.lstrip().startswith("#"):
-                    head = raw.strip()
-                    break
+                    return raw.strip()
     except OSError as exc:
         raise InputError(path, f"cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise InputError(path, "not a text file") from None
+    return ""
+
+
+def detect_format(path: Path) -> str:
+    """``"cvat"``, ``"native"`` or ``"mot"`` from the file's name and first line."""
+    if path.suffix.lower() == ".xml":
+        return "cvat"
+    head = first_line(path)
     if head.startswith("<"):
         return "cvat"
     fields = [f.strip().lower() for f in head.split(",")]

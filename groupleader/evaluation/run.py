@@ -15,7 +15,7 @@ import numpy as np
 
 from groupleader.core.errors import InputError
 from groupleader.core.types import BOXLESS_SOURCES, LEADER_SOURCES, NON_MEMBER, POTENTIAL_MEMBER, ROLES, UNASSIGNED
-from groupleader.evaluation.gt import csv_rows, parse_number
+from groupleader.evaluation.gt import csv_rows, first_line, mot_row, parse_number
 from groupleader.io.provenance import _in_run
 
 DETECTION_COLUMNS = ("frame", "track_id", "x", "y", "w", "h", "score", "role", "tag")
@@ -124,9 +124,8 @@ def is_mot_result(path: str | Path) -> bool:
     if not path.is_file():
         return False
     try:
-        with open(path, encoding="utf-8-sig") as fh:
-            head = next((ln.strip() for ln in fh if ln.strip() and not ln.lstrip().startswith("#")), "")
-    except (OSError, UnicodeDecodeError):
+        head = first_line(path)
+    except InputError:
         return False
     fields = head.split(",")
     try:
@@ -142,17 +141,8 @@ def read_mot_result(path: str | Path) -> Predictions:
     path = Path(path)
     out = []
     for line, f in csv_rows(path):
-        if not 6 <= len(f) <= 10:
-            raise InputError(path, f"MOT result rows have 6 to 10 fields (frame,id,x,y,w,h,conf,...), got {len(f)}",
-                             line=line)
-        frame = parse_number(f[0], path, line, "frame", integer=True)
-        if frame < 1:
-            raise InputError(path, f"frame {frame} is before the first frame (frames are 1-based)", line=line)
-        tid = parse_number(f[1], path, line, "id", integer=True)
-        box = [parse_number(f[k], path, line, c) for k, c in zip(range(2, 6), "xywh")]
-        if box[2] <= 0 or box[3] <= 0:
-            raise InputError(path, f"box has non-positive size {box[2]:g}x{box[3]:g}", line=line)
-        out.append((frame, tid if tid >= 0 else -1, *box))
+        frame, tid, x, y, w, h = mot_row(f, path, line, kind="MOT result rows")
+        out.append((frame, tid if tid >= 0 else -1, x, y, w, h))
     if not out:
         raise InputError(path, "MOT result holds no rows")
     table = np.array(out, dtype=float)
