@@ -63,8 +63,11 @@ SECTION = "## Role stability under small perturbations"
 
 
 def hog_key(hog: HOGParams) -> str:
-    """Short hash of the HOG parameters (the detector's output depends on nothing else)."""
-    return hashlib.sha1(json.dumps(to_dict(hog), sort_keys=True).encode()).hexdigest()[:10]
+    """Short hash of the HOG parameters (the detector's output depends on nothing else). The
+    denoise fields are left out: the blur they set is in each frame's key
+    (:class:`CachedPeopleDetector`), so frames left unblurred share the caches made before them."""
+    named = {k: v for k, v in to_dict(hog).items() if k not in ("denoise", "denoise_target")}
+    return hashlib.sha1(json.dumps(named, sort_keys=True).encode()).hexdigest()[:10]
 
 
 def image_key(image: np.ndarray) -> str:
@@ -92,6 +95,8 @@ class CachedPeopleDetector(PeopleDetector):
             key += f"@{self.upscale!r}"
         if self.min_level != self.params.min_level:
             key += f"@level{self.min_level}"
+        if self.denoise_sigma > 0:  # ``hog.denoise``: HOG reads the frame blurred by this sigma
+            key += f"@blur{self.denoise_sigma!r}"
         got = CachedPeopleDetector.store.get(key)
         if got is None:
             CachedPeopleDetector.misses += 1

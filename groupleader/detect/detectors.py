@@ -57,6 +57,9 @@ class UnionDetector:
     def calibrate_levels(self, images):
         return self.hog.calibrate_levels(images)
 
+    def calibrate_noise(self, images):
+        return self.hog.calibrate_noise(images)
+
 
 def choose(ssd, images: Sequence[np.ndarray], params: DetectorParams) -> str:
     """``auto``: ``auto_close`` when the median SSD box on ``images`` is at least ``auto_height``

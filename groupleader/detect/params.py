@@ -15,14 +15,14 @@ _ranges("motion", "threshold:0..255 erode:>=0 max_deviation_frac:>0 max_deviatio
                   "camera_min_inliers:>=3 camera_ransac_px:>0 camera_min_shift:>=0 camera_still_share:0..1")
 _ranges("hog", "win_stride:>=1 padding:>=0 scale:>1 group_threshold:>=0 nms_overlap:(0..1] upscale:>0 "
                "max_width:>=64 box_fraction:(0..1] auto_frames:>=1 auto_margin:>0 auto_min:>0 min_level:>=0 "
-               "levels_margin:>=0")
+               "levels_margin:>=0 denoise_target:>0")
 _ranges("detector", "ssd_input:>=32 ssd_score:0..1 ssd_nms_iou:(0..1] ssd_max_boxes:>=1 ssd_score_scale:>0 "
                     "ssd_min_scale:(0..1] ssd_max_scale:(0..1] ssd_aspect_ratios:>0 ssd_box_scales:>0 "
                     "union_iou:(0..1] auto_frames:>=1 auto_height:>=0")
 _ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 interp_crossing:0..1 interp_crossing_height:>=1 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
                     "lk_levels:>=0 lk_max_corners:>=1 lk_min_points:>=1 lk_fb_error:>=0 lk_scale_range:>0")
 
-CHOICES.update({'motion.deviation_mode': ('spatial', 'intensity'), 'motion.compensate': ('auto', 'on', 'off'), 'detector.kind': ('hog', 'ssd', 'union', 'auto'), 'detector.auto_close': ('hog', 'ssd', 'union'), 'detector.auto_far': ('hog', 'ssd', 'union')})
+CHOICES.update({'motion.deviation_mode': ('spatial', 'intensity'), 'motion.compensate': ('auto', 'on', 'off'), 'hog.denoise': ('auto', 'off'), 'detector.kind': ('hog', 'ssd', 'union', 'auto'), 'detector.auto_close': ('hog', 'ssd', 'union'), 'detector.auto_far': ('hog', 'ssd', 'union')})
 
 
 # --- stage parameters are added below this line, one dataclass each -----------------------
@@ -137,6 +137,19 @@ class HOGParams:
     min_level: int = 0
     auto_levels: bool = False
     levels_margin: int = 2
+    #: Sensor noise before HOG (ours; groupleader.detect.noise). ``auto``: the noise of the video is
+    #: estimated once, on the opening ``auto_frames`` frames (Immerkaer 1996, "Fast noise variance
+    #: estimation"); when it exceeds ``denoise_target`` the frames HOG sees are blurred by the
+    #: Gaussian that brings white noise of that std down to ``denoise_target``, else they are left
+    #: as they are. Under ``roles.mode = paper`` ``auto`` keeps the paper's detector (no blur);
+    #: ``off``: never. The estimate and the blur are written to params.json ("resolved").
+    denoise: str = "auto"
+    #: Noise std (grey levels, by that estimator) HOG is left to work at: the gate and the level
+    #: the blur brings the noise down to. Ours: the footage HOG was tuned on (the four labelled
+    #: sequences, docs/notebook/2026-12-17-lab-notebook.md "HOG tuning") measures 0.58-1.54 (its
+    #: texture counts too); 2.0 is above all of it by a third, so footage like it keeps its
+    #: frames untouched. Not chosen on a noisy copy (docs/notebook/2026-12-24-denoise.md).
+    denoise_target: float = 2.0
 
     def __post_init__(self) -> None:
         check_ranges(self)

@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 
 from groupleader.core.types import Detections
+from groupleader.detect.noise import blur_for, denoise, video_noise
 from groupleader.detect.params import HOGParams
 from groupleader.detect.pyramid import LevelDetector
 
@@ -94,6 +95,7 @@ class PeopleDetector:
         self._window = tuple(self._hog.winSize)  # (w, h) = (64, 128)
         self.upscale = params.upscale  # the resize in use; :meth:`calibrate` may lower it
         self.min_level = params.min_level  # finest pyramid level scored; :meth:`calibrate_levels` sets it
+        self.denoise_sigma = 0.0  # Gaussian blur (px) before HOG; :meth:`calibrate_noise` sets it
         # Every level through our own pyramid (see the module docstring); mean shift has no
         # replica there and is left to detectMultiScale.
         self._levels: LevelDetector | None = None if params.use_meanshift_grouping else self._make_levels()
@@ -112,6 +114,17 @@ class PeopleDetector:
             shortest = float(np.min(np.concatenate(heights)))
             self.upscale = float(np.clip(self._window[1] / (p.auto_margin * shortest), p.auto_min, p.upscale))
         return self.upscale
+
+    def calibrate_noise(self, images: Sequence[np.ndarray]) -> tuple[float, float]:
+        """Measure the sensor noise on ``images`` and set the blur before HOG (``HOGParams.denoise``).
+
+        The estimate is the median of Immerkaer's over ``images`` (``groupleader.detect.noise``);
+        above ``denoise_target`` the blur is the Gaussian that brings white noise of that std down
+        to ``denoise_target``, else none. Returns (estimate, blur sigma in px; 0 = gate closed).
+        """
+        estimate = video_noise(images)
+        self.denoise_sigma = blur_for(estimate, self.params.denoise_target)
+        return estimate, self.denoise_sigma
 
     def calibrate_levels(self, images: Sequence[np.ndarray]) -> int:
         """Choose ``min_level`` from the people on ``images`` (``HOGParams.auto_levels``).
@@ -146,8 +159,10 @@ class PeopleDetector:
         image: (H, W, 3) uint8 BGR. Returns Detections with xywh (N, 4) in ``image`` pixels and
         scores (N,) the SVM margins from ``detectMultiScale``, best first. Empty when nobody is
         found or the image (after ``upscale``/``max_width``) is smaller than the 64x128 window.
+        With a blur set by :meth:`calibrate_noise`, HOG reads the blurred frame.
         """
-        xywh, scores = self._raw(image)
+        _check_image(image)
+        xywh, scores = self._raw(denoise(image, self.denoise_sigma))
         return self._finish(xywh, scores)
 
     def detect_regions(self, image: np.ndarray, regions: Sequence[Sequence[float]]) -> Detections:
@@ -159,6 +174,7 @@ class PeopleDetector:
         :meth:`detect`, so overlapping regions do not double-count anyone.
         """
         _check_image(image)
+        image = denoise(image, self.denoise_sigma)  # the whole frame, so a crop sees what detect sees
         f = self._factor(image.shape[1])
         win_w, win_h = self._window[0] / f, self._window[1] / f
         height, width = image.shape[:2]

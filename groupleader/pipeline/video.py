@@ -37,6 +37,7 @@ from groupleader.core.progress import progress_bar
 from groupleader.core.types import LEADER, Frame, FrameResult, MotionBox
 from groupleader.detect import detectors
 from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate
+from groupleader.detect.noise import effective_denoise
 from groupleader.detect.people import PeopleDetector
 from groupleader.detect.resolution import reduce_frames, to_input_pixels
 from groupleader.detect.strategy import make_strategy
@@ -86,12 +87,18 @@ class _Clock:
 
 def _calibrate(frames: Iterator[Frame], people: PeopleDetector, params: AnalyzeParams, clock: _Clock,
                resolved: dict | None) -> Iterator[Frame]:
-    """``hog.auto_upscale`` / ``hog.auto_levels``: calibrate on the opening frames before anything
-    runs, so every frame uses one factor and results stay independent of thread timing. Returns
-    the frames, the opening ones included."""
+    """``hog.denoise`` / ``hog.auto_upscale`` / ``hog.auto_levels``: calibrate on the opening frames
+    before anything runs, so every frame uses one blur and one factor and results stay independent
+    of thread timing. The noise comes first: the other two detect on the frames HOG will see.
+    Returns the frames, the opening ones included."""
     opening = list(itertools.islice(frames, max(1, params.hog.auto_frames)))
     images = [f.image for f in opening]
     with clock("hog"):
+        if _denoising(params) and hasattr(people, "calibrate_noise"):
+            estimate, blur = people.calibrate_noise(images)
+            if resolved is not None:
+                resolved["hog.noise"] = estimate
+                resolved["hog.denoise_sigma"] = blur
         if params.hog.auto_upscale:
             factor = people.calibrate(images)
             if resolved is not None:
@@ -101,6 +108,11 @@ def _calibrate(frames: Iterator[Frame], people: PeopleDetector, params: AnalyzeP
             if resolved is not None:
                 resolved["hog.min_level"] = level
     return itertools.chain(opening, frames)
+
+
+def _denoising(params: AnalyzeParams) -> bool:
+    """Whether the run measures the noise before HOG (``hog.denoise``; the paper's mode never does)."""
+    return effective_denoise(params.hog.denoise, params.roles.mode) == "auto"
 
 
 def _choose_detector(frames: Iterator[Frame], params: AnalyzeParams, make_hog, clock: _Clock,
@@ -226,7 +238,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
         frames = reduce_frames(frames, sched.max_side, resolved)
     if people is None:
         frames, people = _choose_detector(frames, params, make_hog, clock, resolved)
-    if (params.hog.auto_upscale or params.hog.auto_levels) and hasattr(people, "calibrate"):
+    if (params.hog.auto_upscale or params.hog.auto_levels or _denoising(params)) and hasattr(people, "calibrate"):
         frames = _calibrate(frames, people, params, clock, resolved)
     strategy = make_strategy(sched, people=people, clock=clock)
     source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
