@@ -10,13 +10,16 @@ original's pixels or detections, and scored with the project's evaluation:
 - ``hog``: the people detector returns the original frame's HOG boxes and scores (from the
   suite's HOG cache), everything else (motion, the tracker's appearance) sees the copy;
 - ``both``: motion and HOG from the original;
+- ``tracker``: the person tracker's appearance (its torso colour histograms) reads the original's
+  frame, everything else the copy's; ``hog+tracker``: HOG and the tracker from the original;
 - ``hog:F`` / ``none:F``: as ``hog`` / ``none`` with every HOG score multiplied by F (is it a
   score threshold downstream, or the boxes HOG finds?);
 - ``blur:S``: HOG (uncached, slow) on the copy's frame blurred by a Gaussian of sigma S;
   ``blur-original:S``: motion and HOG on the original's frames, HOG's blurred (does the blur
   cost the clean footage anything?).
 
-Needs the suite's copies and HOG caches under /tmp/robust. Runs go to /tmp/stage_swap/.
+Needs the suite's copies and HOG caches under ``--cache`` (default /tmp/robust). Runs go to
+CACHE/stage_swap/.
 
 Usage::
 
@@ -52,7 +55,7 @@ from groupleader.pipeline.runner import build_params, ensure_run, evaluate_video
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("swap", help="none, motion, hog, both, hog:F, none:F, blur:S")
+    ap.add_argument("swap", help="none, motion, hog, both, tracker, hog+tracker, hog:F, none:F, blur:S")
     ap.add_argument("--speed", choices=("fast", "all"), default="all")
     ap.add_argument("--copy", default="noise-4")
     ap.add_argument("--sequences", nargs="+", default=None)
@@ -99,20 +102,35 @@ def main(argv: list[str] | None = None) -> int:
             if swap in ("blur", "blur-original"):
                 return PeopleDetector.detect(self, cv2.GaussianBlur(image, (0, 0), factor))
             key = image_key(image)
-            if swap in ("hog", "both") and key in to_original:
+            if swap in ("hog", "both", "hog+tracker") and key in to_original:
                 xywh, s = original_hog[image_key(to_original[key])]
                 return Detections(xywh.copy(), s.copy() * factor)
             d = cached(self, image)
             d.scores = d.scores * factor
             return d
 
-        out = Path("/tmp/stage_swap") / f"{args.copy}-{tag}" / v.name
+        make_tracker = pipeline.make_tracker
+
+        def swap_tracker(*a, to_original=to_original, make_tracker=make_tracker, **k):
+            tracker = make_tracker(*a, **k)
+            if swap in ("tracker", "hog+tracker"):
+                update = tracker.update
+
+                def update_on_original(dets, index, *, image=None):
+                    return update(dets, index, image=None if image is None else to_original[image_key(image)])
+
+                tracker.update = update_on_original
+            return tracker
+
+        out = args.cache / "stage_swap" / f"{args.copy}-{tag}" / v.name
         pipeline.MotionDetector, CachedPeopleDetector.detect = SwapMotion, detect
+        pipeline.make_tracker = swap_tracker
         try:
             with detector_cache(args.cache / "hog" / f"{v.name}-{args.copy}-{hk}.pkl"):
                 ensure_run(v, out, params=params, progress=False, force=True)
         finally:
             pipeline.MotionDetector, CachedPeopleDetector.detect = MotionDetector, cached
+            pipeline.make_tracker = make_tracker
         scores[v.name] = evaluate_video(v, out).accuracy
         print(f"  {v.name}: {scores[v.name]:.1f}  ({out})", file=sys.stderr, flush=True)
     print(f"{args.copy} swap={args.swap} {args.speed} {' '.join(args.set)}: "
