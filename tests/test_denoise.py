@@ -93,6 +93,14 @@ def test_blur_brings_white_noise_down_to_the_target():
     assert float(denoise(noisy, sigma)[..., 0].astype(float).std()) == pytest.approx(2.0, rel=0.05)
 
 
+@pytest.mark.parametrize("sigma", [0.3, 0.5, 0.85, 1.3])
+def test_blur_commutes_with_a_mirror(sigma):
+    # A mirrored video's HOG reads the mirror of the blurred frame, bit for bit (symmetric kernel,
+    # symmetric border).
+    image = np.random.default_rng(0).integers(0, 256, (97, 131, 3), dtype=np.uint8)
+    assert np.array_equal(denoise(np.ascontiguousarray(image[:, ::-1]), sigma), denoise(image, sigma)[:, ::-1])
+
+
 def test_blur_grows_from_zero_at_the_gate():
     assert blur_for(TARGET, TARGET) == 0.0 and blur_for(0.5, TARGET) == 0.0
     strengths = [blur_for(TARGET * f, TARGET) for f in (1.01, 1.2, 1.5, 2.0, 3.0)]
