@@ -146,33 +146,3 @@ def test_run_records_the_estimate_and_the_blur(scene, mode):
     list(run(iter(frames), params.with_overrides({"hog.denoise": "off"}), resolved=off))
     assert "hog.noise" not in off
 
-
-def test_the_trackers_appearance_reads_the_frame_hog_reads(scene, monkeypatch):
-    import groupleader.pipeline.video as pipeline
-    from groupleader.core.types import Frame
-    from groupleader.pipeline.params import AnalyzeParams
-
-    seen: dict[int, np.ndarray] = {}
-    make_tracker = pipeline.make_tracker
-
-    def spying(*a, **k):
-        tracker = make_tracker(*a, **k)
-        update = tracker.update
-
-        def update_seen(dets, index, *, image=None):
-            seen[index] = image
-            return update(dets, index, image=image)
-
-        tracker.update = update_seen
-        return tracker
-
-    monkeypatch.setattr(pipeline, "make_tracker", spying)
-    frames = [Frame(k, k * 40_000_000, with_noise(render_frame(scene, k, sensor=False)[0], 6.0, seed=k))
-              for k in range(1, 5)]
-    resolved: dict = {}
-    list(pipeline.run(iter(frames), AnalyzeParams().with_overrides({"roles.mode": "ours", "pipeline.track_leader": False}),
-                      resolved=resolved))
-    blur = resolved["hog.denoise_sigma"]
-    assert blur > 0 and sorted(seen) == [1, 2, 3, 4]
-    for f in frames:
-        assert np.array_equal(seen[f.index], denoise(f.image, blur))

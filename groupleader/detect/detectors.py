@@ -60,11 +60,6 @@ class UnionDetector:
     def calibrate_noise(self, images):
         return self.hog.calibrate_noise(images)
 
-    @property
-    def denoise_sigma(self) -> float:
-        """HOG's blur (``hog.denoise``): the frame the tracker's appearance reads is blurred alike."""
-        return self.hog.denoise_sigma
-
 
 def choose(ssd, images: Sequence[np.ndarray], params: DetectorParams) -> str:
     """``auto``: ``auto_close`` when the median SSD box on ``images`` is at least ``auto_height``

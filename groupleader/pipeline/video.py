@@ -37,7 +37,7 @@ from groupleader.core.progress import progress_bar
 from groupleader.core.types import LEADER, Frame, FrameResult, MotionBox
 from groupleader.detect import detectors
 from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate
-from groupleader.detect.noise import denoise, effective_denoise
+from groupleader.detect.noise import effective_denoise
 from groupleader.detect.people import PeopleDetector
 from groupleader.detect.resolution import reduce_frames, to_input_pixels
 from groupleader.detect.strategy import make_strategy
@@ -198,11 +198,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                 masks[frame.index] = item.mask
             with clock("matching"):
                 dets.motion = box_motion(item.mask, dets.xywh)
-                # The tracker's appearance (torso colour histograms) reads the frame HOG read:
-                # sensor noise spreads a torso's hue and saturation over bins as it lowers HOG's
-                # margins (hog.denoise; no blur, the frame itself, where the gate stays closed).
-                matched = matcher.update(dets, frame.index,
-                                         image=denoise(frame.image, getattr(people, "denoise_sigma", 0.0)))
+                matched = matcher.update(dets, frame.index, image=frame.image)
             with clock("roles"):
                 matched = matched[activeness.keep(matched)]
                 waiting[frame.index] = (frame, matcher.missing_boxes(frame.index))
