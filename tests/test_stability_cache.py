@@ -46,3 +46,32 @@ def test_cached_runs_write_the_same_tables_as_uncached(tmp_path, fast):
     import groupleader.pipeline.video as pipeline
 
     assert pipeline.PeopleDetector is not stability.CachedPeopleDetector
+
+
+def test_a_blurred_frame_has_its_own_cache_entry_and_the_hog_key_ignores_denoise():
+    # hog.denoise: the cache keys the blur with the frame, so an open gate never reads the
+    # unblurred frame's boxes, and the caches of frames left alone are keyed as before.
+    import dataclasses
+
+    import numpy as np
+
+    from groupleader.detect.noise import denoise
+    from groupleader.detect.params import HOGParams
+    from groupleader.detect.people import PeopleDetector
+
+    stability = _stability()
+    assert stability.hog_key(HOGParams()) == stability.hog_key(dataclasses.replace(HOGParams(), denoise="off",
+                                                                                   denoise_target=3.0))
+    assert stability.hog_key(HOGParams()) != stability.hog_key(HOGParams(upscale=1.0))
+    image = np.random.default_rng(0).integers(0, 256, (160, 120, 3), dtype=np.uint8)
+    with stability.detector_cache(None) as det:
+        plain = det(params=HOGParams(upscale=1.0))
+        blurred = det(params=HOGParams(upscale=1.0))
+        blurred.denoise_sigma = 0.8
+        plain.detect(image)
+        blurred.detect(image)
+        assert det.misses == 2 and det.hits == 0
+        again = blurred.detect(image)
+        assert det.hits == 1
+    expected = PeopleDetector(params=HOGParams(upscale=1.0)).detect(denoise(image, 0.8))
+    assert np.array_equal(again.xywh, expected.xywh) and np.array_equal(again.scores, expected.scores)
