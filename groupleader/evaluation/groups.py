@@ -382,8 +382,19 @@ def stated_note(score: GroupScore) -> str | None:
 
 
 def groups_from_roles(gt) -> TrueGroups:
-    """The one labelled group of a roles ground truth (every GT id ever labelled leader or
-    member; annotations/PROTOCOL.md R5 labels one group per sequence). ``gt``: GroundTruth."""
+    """The labelled groups of a roles ground truth (``gt``: GroundTruth). With a ``group`` column
+    (the multi-group reading) each label is a group of the GT ids that carry it on some frame;
+    without, the one group of every GT id ever labelled leader or member (the paper's reading,
+    annotations/PROTOCOL.md R5)."""
+    if gt.groups is not None:
+        by: dict[str, set] = defaultdict(set)
+        for i, label in zip(gt.ids, gt.groups):
+            if label and i >= 0:
+                by[label].add(int(i))
+        lines = [sorted(by[label]) for label in sorted(by)]
+        groups, notes = _merge(lines)
+        return TrueGroups(groups, str(gt.path), [f"{len(by)} groups: the group column of the roles file", *notes],
+                          _stated_pairs(lines, groups))
     ids = {int(i) for i, r in zip(gt.ids, gt.roles) if r in ("leader", "member") and i >= 0}
     return TrueGroups([frozenset(ids)] if ids else [], str(gt.path), ["one group: the GT ids labelled leader or member"])
 
@@ -409,13 +420,25 @@ def map_tracks_to_gt(run_dir: str | Path, gt, *, iou: float = 0.5) -> dict[int, 
     return {t: min(v.items(), key=lambda kv: (-kv[1], kv[0]))[0] for t, v in votes.items()}
 
 
-def group_table(scores: list[GroupScore], *, notes: list[str] = ()):
-    """The scores as a report Table (fractions shown as percentages)."""
+def pooled(scores: list[GroupScore], name: str = "Pooled") -> GroupScore:
+    """One score of several sequences: their counts summed."""
+    total = GroupScore(name)
+    for s in scores:
+        total.spans += s.spans
+        total.people += s.people
+        for k, v in s.counts.items():
+            total.counts[k] += v
+    return total
+
+
+def group_table(scores: list[GroupScore], *, notes: list[str] = (), pooled_row: bool = False):
+    """The scores as a report Table (fractions shown as percentages); ``pooled_row``: a last row
+    of the counts summed over the sequences."""
     import pandas as pd
 
     from groupleader.evaluation.report import Table
 
-    rows = {s.name: s.row() for s in scores}
+    rows = {s.name: s.row() for s in scores + ([pooled(scores)] if pooled_row else [])}
     df = pd.DataFrame.from_dict(rows, orient="index", dtype=float)
     df.index.name = "Sequence"
     kinds = {c: ("int" if c in ("True groups", "Found groups") else "ratio") for c in df.columns}
@@ -423,4 +446,4 @@ def group_table(scores: list[GroupScore], *, notes: list[str] = ()):
             "they share >= T x the larger group's members (Setti et al. 2015, T = 2/3; 1 = exact). G-MITRE: "
             "Solera et al. 2016, singletons paired with fake counterparts. A person's group: the one they were "
             "in on most frames of the span.", *notes]
-    return Table("groups", "Groups", df, kinds, notes=text)
+    return Table("groups", "Groups", df, kinds, notes=text, summary=int(pooled_row))

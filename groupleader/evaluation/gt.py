@@ -19,7 +19,9 @@ Formats (auto-detected by :func:`read_ground_truth`):
    ids, unless the roles file has a default row ``*,<role>`` (e.g. ``*,non-member``): the
    default is opt-in so that a forgotten person is never silently scored as a non-member. With
    no roles file the ids and boxes are read alone, enough for the identity and detection tables;
-   the role tables then say they need one.
+   the role tables then say they need one. A last column ``group`` (a label, e.g. ``A``) gives
+   the multi-group reading: every leader and member row names the group it is the leader or a
+   member of, a non-member row names none, and each group has at most one leader on a frame.
 3. CVAT "for video 1.1" XML: ``<track id label>`` with ``<box frame xtl ytl xbr ybr outside>``;
    the role is the ``<attribute name="role">`` of the box when present, else the track label.
    CVAT frames are 0-based and become ``frame + 1``. Boxes with ``outside="1"`` are not people,
@@ -78,6 +80,9 @@ class GroundTruth:
     #: False for a MOT ``gt.txt`` read without a roles file: ``roles`` then holds non-member
     #: placeholders; identity and detection can be scored, roles cannot (:data:`NO_ROLES_FILE`).
     roles_known: bool = True
+    #: (N,) object group labels ("" = in no group) from a roles file with a ``group`` column: the
+    #: multi-group reading (:mod:`groupleader.evaluation.metrics`). None: the paper's one group.
+    groups: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.frame)
@@ -91,7 +96,8 @@ class GroundTruth:
         frames = np.asarray(frames, dtype=int)
         keep = np.isin(self.frame, frames)
         return replace(self, frames=frames, frame=self.frame[keep], ids=self.ids[keep],
-                       xywh=self.xywh[keep], roles=self.roles[keep], heading=self.heading[keep])
+                       xywh=self.xywh[keep], roles=self.roles[keep], heading=self.heading[keep],
+                       groups=None if self.groups is None else self.groups[keep])
 
 
 def sample_frames(frames: np.ndarray, sampling_rate: int) -> np.ndarray:
@@ -105,8 +111,10 @@ def sample_frames(frames: np.ndarray, sampling_rate: int) -> np.ndarray:
     return np.asarray(frames, dtype=int)[::sampling_rate]
 
 
-def _build(path: Path, fmt: str, labelled: set[int], rows: list[tuple], warnings=()) -> GroundTruth:
-    """rows: (frame, id, x, y, w, h, role, hdx, hdy, line)."""
+def _build(path: Path, fmt: str, labelled: set[int], rows: list[tuple], warnings=(), *,
+           with_groups: bool = False) -> GroundTruth:
+    """rows: (frame, id, x, y, w, h, role, hdx, hdy, line[, group]); ``with_groups``: the rows carry
+    the group label (the multi-group reading)."""
     frame = np.array([r[0] for r in rows], dtype=int)
     ids = np.array([r[1] for r in rows], dtype=int)
     xywh = np.array([r[2:6] for r in rows], dtype=float).reshape(-1, 4)
@@ -115,6 +123,7 @@ def _build(path: Path, fmt: str, labelled: set[int], rows: list[tuple], warnings
     lines = np.array([r[9] for r in rows], dtype=int)
     order = np.argsort(frame, kind="stable")
     frame, ids, xywh, roles, heading, lines = (a[order] for a in (frame, ids, xywh, roles, heading, lines))
+    groups = np.array([r[10] for r in rows], dtype=object)[order] if with_groups else None
     if len(frame):
         key = np.stack([frame, ids], axis=1)[ids >= 0]
         klines = lines[ids >= 0]
@@ -125,7 +134,7 @@ def _build(path: Path, fmt: str, labelled: set[int], rows: list[tuple], warnings
             line = int(where.max()) if where.size else None
             raise InputError(path, f"duplicate id {dup[1]} on frame {dup[0]}", line=line if line and line > 0 else None)
     frames = np.array(sorted(labelled | set(frame.tolist())), dtype=int)
-    return GroundTruth(path, fmt, frames, frame, ids, xywh, roles, heading, tuple(warnings))
+    return GroundTruth(path, fmt, frames, frame, ids, xywh, roles, heading, tuple(warnings), groups=groups)
 
 
 def parse_number(text: str, path: Path, line: int | None, what: str, *, integer: bool = False) -> float:
@@ -217,11 +226,14 @@ def read_native(path: str | Path) -> GroundTruth:
 
 @dataclass(frozen=True)
 class RoleTable:
-    """Roles of MOT ids: per id, (first, last, role, line) ranges; ``default`` from a ``*`` row."""
+    """Roles of MOT ids: per id, (first, last, role, line) ranges; ``default`` from a ``*`` row.
+    ``groups``: per id, (first, last, group label) ranges beside ``ranges`` when the file has a
+    ``group`` column (label "" = in no group), else None."""
 
     path: Path
     ranges: dict[int, list[tuple[float, float, str, int]]]
     default: str | None
+    groups: dict[int, list[tuple[float, float, str]]] | None = None
 
     def lookup(self, pid: int, frame: int) -> str | None:
         for first, last, role, _ in self.ranges.get(pid, ()):
@@ -229,34 +241,63 @@ class RoleTable:
                 return role
         return self.default
 
+    def group(self, pid: int, frame: int) -> str:
+        """The group label of ``pid`` on ``frame`` ("" in none, or without a group column)."""
+        for first, last, label in (self.groups or {}).get(pid, ()):
+            if first <= frame <= last:
+                return label
+        return ""
+
+
+_HEADERS = ([], ["first_frame", "last_frame"])
+
 
 def read_roles(path: str | Path) -> RoleTable:
-    """Roles CSV ``id,role[,first_frame,last_frame]`` with header (frames inclusive, 1-based)."""
+    """Roles CSV ``id,role[,first_frame,last_frame][,group]`` with header (frames inclusive,
+    1-based). With ``group``, a leader or member row names its group and a non-member row none,
+    and no group has two leaders on one frame."""
     path = Path(path)
     rows_iter, hline, header = csv_header(path, "roles file")
-    if header[:2] != ["id", "role"] or header[2:] not in ([], ["first_frame", "last_frame"]):
-        raise InputError(path, "header must be id,role or id,role,first_frame,last_frame", line=hline)
+    with_groups = header[-1:] == ["group"]
+    columns = header[:-1] if with_groups else header
+    if columns[:2] != ["id", "role"] or columns[2:] not in _HEADERS:
+        raise InputError(path, "header must be id,role[,first_frame,last_frame][,group]", line=hline)
     ranges: dict[int, list[tuple[float, float, str, int]]] = {}
+    groups: dict[int, list[tuple[float, float, str]]] = {}
+    leaders: dict[str, list[tuple[float, float, int]]] = {}
     default = None
     for line, fields in rows_iter:
         if len(fields) != len(header):
             raise InputError(path, f"expected {len(header)} fields, got {len(fields)}", line=line)
         role = _role(fields[1], path, line)
+        label = fields[-1] if with_groups else ""
+        if with_groups and bool(label) != (role != NON_MEMBER):
+            raise InputError(path, f"a {role} row {'names no' if not label else 'names a'} group (the group column "
+                             "names the group of each leader and member, and none for a non-member)", line=line)
         if fields[0] == "*":
             if default is not None:
                 raise InputError(path, "second default row '*'", line=line)
+            if label:
+                raise InputError(path, "the default row '*' names a group", line=line)
             default = role
             continue
         pid = parse_number(fields[0], path, line, "id", integer=True)
-        lo = parse_number(fields[2], path, line, "first_frame", integer=True) if len(fields) > 2 and fields[2] else -math.inf
-        hi = parse_number(fields[3], path, line, "last_frame", integer=True) if len(fields) > 3 and fields[3] else math.inf
+        lo = parse_number(fields[2], path, line, "first_frame", integer=True) if len(columns) > 2 and fields[2] else -math.inf
+        hi = parse_number(fields[3], path, line, "last_frame", integer=True) if len(columns) > 2 and fields[3] else math.inf
         if lo > hi:
             raise InputError(path, f"first_frame {lo} is after last_frame {hi}", line=line)
         for a, b, _, other in ranges.get(pid, ()):
             if lo <= b and a <= hi:
                 raise InputError(path, f"id {pid}: frame range overlaps the one on line {other}", line=line)
+        if role == LEADER and with_groups:
+            for a, b, other in leaders.get(label, ()):
+                if lo <= b and a <= hi:
+                    raise InputError(path, f"group {label} has a second leader on frames the one on line {other} "
+                                     "leads", line=line)
+            leaders.setdefault(label, []).append((lo, hi, line))
         ranges.setdefault(pid, []).append((lo, hi, role, line))
-    return RoleTable(path, ranges, default)
+        groups.setdefault(pid, []).append((lo, hi, label))
+    return RoleTable(path, ranges, default, groups if with_groups else None)
 
 
 def find_roles(gt_path: Path) -> Path | None:
@@ -312,7 +353,8 @@ def _mot_rows(path: Path, table: RoleTable | None) -> GroundTruth:
         if role is None:
             uncovered.setdefault(pid, line)
             continue
-        rows.append((frame, pid, x, y, w, h, role, math.nan, math.nan, line))
+        group = table.group(pid, frame) if table is not None else ""
+        rows.append((frame, pid, x, y, w, h, role, math.nan, math.nan, line, group))
     if uncovered:
         ids = ", ".join(str(i) for i in sorted(uncovered))
         first_line = min(uncovered.values())
@@ -330,7 +372,7 @@ def _mot_rows(path: Path, table: RoleTable | None) -> GroundTruth:
         warnings.append(f"{table.path}: leader id{'s' if len(absent) > 1 else ''} {', '.join(map(str, absent))} "
                         f"never appear{'' if len(absent) > 1 else 's'} in {path}, so no labelled leader comes "
                         "from it (the roles file of another sequence?)")
-    return _build(path, "mot", labelled, rows, warnings)
+    return _build(path, "mot", labelled, rows, warnings, with_groups=table.groups is not None)
 
 
 # --- CVAT for video 1.1 -------------------------------------------------------------------

@@ -18,6 +18,7 @@ import pandas as pd
 from groupleader.core.errors import InputError
 from groupleader.core.types import LEADER
 from groupleader.evaluation.counting import accuracy, confusion, paper_counts, role_scores
+from groupleader.evaluation.groups import GroupScore, groups_from_roles, map_tracks_to_gt, read_run_groups, score_groups
 from groupleader.evaluation.gt import NO_ROLES_FILE, GroundTruth, sample_frames
 from groupleader.evaluation.leader import leader_scores
 from groupleader.evaluation.matching import pair_video
@@ -30,6 +31,7 @@ from groupleader.evaluation.run import (
     read_detections,
     read_leader,
     read_mot_result,
+    with_group_roles,
 )
 from groupleader.io.provenance import RunProvenance, check_requested, check_run, external_provenance, read_params
 
@@ -66,6 +68,10 @@ class VideoEvaluation:
     #: Why no role can be scored (a run or ground truth without roles), or None: the role
     #: tables (Table 2, roles, confusion, compare) refuse such an evaluation and say this.
     roles_missing: str | None = None
+    #: The multi-group reading (a roles file with a ``group`` column): the roles scored are each
+    #: person's role inside their own group, and ``groups`` scores who shares a group.
+    multigroup: bool = False
+    groups: GroupScore | None = None
 
     @property
     def accuracy(self) -> float:
@@ -219,8 +225,21 @@ def evaluate_run(run_dir: str | Path, gt: GroundTruth, *, params: EvalParams = E
     gt, cut = _check_frames_in_run(gt, meta, run_dir, allow_partial=allow_partial)
     # another tool's lone table has no leader track beside it that is known to belong to it
     leader = read_leader(folder) if run_dir.is_dir() or not provenance.external else None
-    ev = evaluate(read_detections(run_dir), gt, params=params, name=name or folder.name,
-                  leader_track=leader, total_frames=total_frames)
+    pred = read_detections(run_dir)
+    groups = None
+    if gt.groups is not None and pred.roles_known:
+        pred = with_group_roles(pred, folder)
+        groups = _group_score(folder, gt, name=name or folder.name, iou=params.iou_threshold)
+    ev = evaluate(pred, gt, params=params, name=name or folder.name, leader_track=leader, total_frames=total_frames)
     warnings = ev.warnings + ((f"{run_dir}: scored unchecked: {provenance.problem}",) if provenance.problem else ())
     warnings += (cut,) if cut else ()
-    return dataclasses.replace(ev, provenance=provenance, warnings=warnings)
+    return dataclasses.replace(ev, provenance=provenance, warnings=warnings, multigroup=groups is not None,
+                               groups=groups)
+
+
+def _group_score(run_dir: Path, gt: GroundTruth, *, name: str, iou: float) -> GroupScore:
+    """Who shares a group, the run's groups.csv against the roles file's group column: tracks are
+    mapped to the GT ids they matched, and the people are those the ground truth shows on the
+    frames scored (an undetected one is a predicted singleton)."""
+    return score_groups(read_run_groups(run_dir), groups_from_roles(gt), name=name,
+                        id_map=map_tracks_to_gt(run_dir, gt, iou=iou), present=(gt.frame, gt.ids))

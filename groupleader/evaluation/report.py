@@ -165,6 +165,11 @@ def table2(evals: Sequence[VideoEvaluation]) -> Table:
              "What the paper's accuracy leaves out: Missed GT = labelled people on the sample frames no box "
              "matched, in no cell; Never counted = Missed GT / labelled people; Accuracy over all GT = (Leader correct "
              "+ Member correct) / (labelled people + false positives), a missed person counting as wrong."]
+    several = [ev.name for ev in evals if ev.multigroup]
+    if several:
+        notes.append("Multi-group reading (" + ", ".join(several) + "): the roles file names every group; a "
+                     "person's predicted role is their role inside their own group (groups.csv: the leader or a "
+                     "member of some group, else non-member), the true one their role in their labelled group.")
     unknown = [ev.name for ev in evals if not ev.total_frames_known]
     if unknown:
         notes.append("Total frames not recorded (last frame seen used) for: " + ", ".join(unknown))
@@ -321,7 +326,20 @@ def all_tables(evals: Sequence[VideoEvaluation]) -> list[Table]:
         tables.append(mot_table(evals))
     if any(ev.leader["leader_frames"] for ev in evals):
         tables.append(leader_table(evals))
+    if any(ev.groups is not None for ev in evals):
+        tables.append(groups_table(evals))
     return tables
+
+
+def groups_table(evals: Sequence[VideoEvaluation]) -> Table:
+    """Who shares a group, for evaluations read with several groups (a roles file with a group
+    column), pooled over the videos in a last row."""
+    from groupleader.evaluation.groups import group_table
+
+    scores = [ev.groups for ev in evals if ev.groups is not None]
+    note = ("Multi-group reading: the true groups are the roles file's group column; a video run's tracks are "
+            "mapped to the GT ids they matched, and the people are those the ground truth shows on the frames scored.")
+    return with_provenance(group_table(scores, notes=[note], pooled_row=len(scores) > 1), evals)
 
 
 def compare_table(variants: dict[str, Sequence[VideoEvaluation]]) -> Table:

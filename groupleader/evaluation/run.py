@@ -7,6 +7,7 @@ the group called a non-member, false positives included.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -115,6 +116,32 @@ def read_detections(path: str | Path) -> Predictions:
         raw,
         roles_known=has_roles,
     )
+
+
+def with_group_roles(pred: Predictions, run_dir: str | Path) -> Predictions:
+    """The multi-group reading of a run: each box's role is its person's role inside their own
+    group on that frame, from ``groups.csv`` (the leader or a member of some group), or
+    non-member for a person in no group; ``detections.csv`` names only the roles of the one
+    group the paper's model is about."""
+    path = _in_run(run_dir, "groups.csv")
+    if not path.is_file():
+        raise InputError(path, "not found: the multi-group reading (a roles file with a group column) scores the "
+                               "run's groups.csv (re-run analyze)")
+    rows = csv_rows(path)
+    col = _header(path, rows, ("frame", "track_id", "role"))
+    inside: dict[tuple[int, int], str] = {}
+    for line, f in rows:
+        if len(f) != len(col):
+            raise InputError(path, f"expected {len(col)} fields, got {len(f)}", line=line)
+        role = f[col["role"]]
+        if role not in ROLES:
+            raise InputError(path, f"unknown role {role!r}; expected one of {', '.join(ROLES)}", line=line)
+        key = (parse_number(f[col["frame"]], path, line, "frame", integer=True),
+               parse_number(f[col["track_id"]], path, line, "track_id", integer=True))
+        inside[key] = scored_role(role)
+    roles = np.array([inside.get((int(fr), int(t)), NON_MEMBER) if t >= 0 else NON_MEMBER
+                      for fr, t in zip(pred.frame, pred.track_ids)], dtype=object)
+    return dataclasses.replace(pred, roles=roles)
 
 
 def is_mot_result(path: str | Path) -> bool:
