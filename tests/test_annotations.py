@@ -222,3 +222,39 @@ def test_iter_frames_numbers_from_one_in_file_order(tmp_path):
         cv2.imwrite(str(tmp_path / f"{k:06d}.png"), np.full((4, 4, 3), 10 * k, np.uint8))
     got = [(k, int(img[0, 0, 0])) for k, img in _tool().iter_frames(tmp_path, 2)]
     assert got == [(1, 10), (2, 20)]
+
+
+# --- the multi-group labels (roles-groups.csv, R5 lifted) -----------------------------------
+
+
+GROUPS_MANIFEST = ROOT / "datasets" / "real-groups.toml"
+
+
+def test_groups_manifest_is_real_toml_with_the_multi_group_roles():
+    """Same videos, frames and settings as real.toml (and the same name: the same run folders);
+    only the roles files differ."""
+    one, several = _manifest(), tomllib.loads(GROUPS_MANIFEST.read_text(encoding="utf-8"))
+    assert several["name"] == one["name"]
+    for a, b in zip(one["video"], several["video"], strict=True):
+        assert (GROUPS_MANIFEST.parent / b["roles"]).resolve() == (ANN / a["name"] / "roles-groups.csv").resolve()
+        assert {k: v for k, v in a.items() if k != "roles"} == {k: v for k, v in b.items() if k != "roles"}
+
+
+@pytest.mark.parametrize("seq", SEQS)
+def test_multi_group_labels_lift_only_r5(seq, shared_datasets):
+    """On every imaged GT row: the labelled group of roles.csv keeps its roles in roles-groups.csv
+    (as one group), and a person roles.csv calls a non-member is either in no group or in another
+    group (R5's second groups); nobody is labelled leader of two groups, nor one group led twice."""
+    gt, _ = _imaged_gt(seq)
+    one = read_roles(ANN / seq / "roles.csv")
+    several = read_roles(ANN / seq / "roles-groups.csv")
+    assert several.groups is not None and set(several.ranges) == set(one.ranges)
+    primary = {several.group(int(p), int(f)) for f, p in gt if one.lookup(int(p), int(f)) != "non-member"}
+    assert len(primary) == 1 and "" not in primary, primary
+    for frame, pid in gt:
+        a, b = one.lookup(int(pid), int(frame)), several.lookup(int(pid), int(frame))
+        label = several.group(int(pid), int(frame))
+        if a != "non-member":
+            assert (b, label) == (a, *primary), (seq, frame, pid)
+        else:
+            assert label not in primary and (b == "non-member") == (label == ""), (seq, frame, pid)

@@ -53,9 +53,12 @@ class LeaderChoice:
         scale = float(statistics.median([ev.height for ev in evs]))  # one scale, as in _score_front
         wins: dict[int, int] = {}
         for frame in common:
-            proj = sorted(((float(f[frame] @ d) / scale, ev.tid) for f, ev in zip(feet, evs)), reverse=True)
-            if proj[0][0] - proj[1][0] >= self.p.ours_front_margin:
-                wins[proj[0][1]] = wins.get(proj[0][1], 0) + 1
+            proj = sorted(((float(f[frame] @ d) / scale, ev.tid, k) for k, (f, ev) in enumerate(zip(feet, evs))),
+                          reverse=True)
+            (a, tid, first), (b, _, second) = proj[0], proj[1]
+            if a - b >= self.p.ours_front_margin and self._behind(feet[first][frame], feet[second][frame], a - b, d,
+                                                                  scale):
+                wins[tid] = wins.get(tid, 0) + 1
         if len(wins) != 1:
             return None
         ((leader, won),) = wins.items()
@@ -79,8 +82,21 @@ class LeaderChoice:
         proj = sorted(((float(self.tracks[t].foot @ d) / scale, t) for t in here), reverse=True)
         for _, t in proj:
             self.tracks[t].front_chances += 1.0
-        if proj[0][0] - proj[1][0] >= self.p.ours_front_margin:
-            self.tracks[proj[0][1]].front_wins += 1.0
+        (a, first), (b, second) = proj[0], proj[1]
+        if a - b >= self.p.ours_front_margin and self._behind(self.tracks[first].foot, self.tracks[second].foot,
+                                                              a - b, d, scale):
+            self.tracks[first].front_wins += 1.0
+
+    def _behind(self, front: np.ndarray, second: np.ndarray, lead: float, d: np.ndarray, scale: float) -> bool:
+        """Whether the runner-up walks behind the front-most person, not beside them: the lead
+        along the walking direction ``d`` is at least ``ours_front_cone`` times the runner-up's
+        sideways offset (both in ``scale`` heights). A pair abreast whose line is a little
+        askew of their heading shows one of them "in front" by a margin as large as the
+        sideways gap; that is no leader (annotations/PROTOCOL.md R4)."""
+        if self.p.ours_front_cone <= 0:
+            return True
+        side = abs(float((front - second) @ np.array((-d[1], d[0])))) / scale
+        return lead >= self.p.ours_front_cone * side
 
     def _incumbent(self, gid: int, core: list[int]) -> int | None:
         """The group's leader so far: its own, else a leader of the last decision now in it."""

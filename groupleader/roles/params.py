@@ -17,7 +17,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
                  "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
                  "ours_max_groups:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_final:>=0 ours_swap:>=0 ours_reclaim:>=0 ours_stale_link:>=0")
+                 "ours_front_final:>=0 ours_front_cone:>=0 ours_swap:>=0 ours_reclaim:>=0 ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -115,6 +115,12 @@ class RoleParams:
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
     ours_front_share: float = 0.6
+    #: ... and only while the runner-up walks behind, not beside: the lead is at least this many
+    #: times their sideways offset (PROTOCOL.md R4: a pair abreast has no leader). 2 (a 27 degree
+    #: cone behind the leader) lies between the labelled leaders' ratios on the GT boxes of the
+    #: four real sequences (3.6-6.7) and the abreast pair's of PETS09-S2L1 (1.1-1.9); tuning
+    #: split, docs/notebook/2026-12-24-multi-group.md. 0: off.
+    ours_front_cone: float = 2.0
     #: Gesticulation (paper 3.1): box motion share above this floor counts, while standing still.
     #: Three-frame differencing already thresholds noise away; a waving forearm changes only
     #: 0.2-3% of a person's box (synthetic scenes), so the floor is 0.
