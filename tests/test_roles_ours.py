@@ -140,6 +140,20 @@ def test_pair_abreast_has_no_leader():
     assert roles == {1: MEMBER, 2: MEMBER}
 
 
+def test_pair_abreast_askew_has_no_leader_a_file_has_one():
+    # A pair abreast whose line is askew of the heading: the right one 70 px (0.35 heights, past
+    # ours_front_margin) ahead along the walk and 60 px (0.3 heights) beside. The lead is 1.2x the
+    # sideways offset, under ours_front_cone = 2: beside, not behind, so no leader (PROTOCOL R4).
+    # Without the cone rule the one ahead was named leader.
+    askew = {1: person(200, 440, moves=((5, 100, 1.8),)), 2: person(270, 500, moves=((5, 100, 1.8),))}
+    assert roles_on(run(askew, 100), 60) == {1: MEMBER, 2: MEMBER}
+    off = dataclasses.replace(RoleParams(mode="ours"), ours_front_cone=0.0)
+    assert roles_on(run(askew, 100, params=off), 60) == {1: MEMBER, 2: LEADER}
+    # A file: 110 px (0.55 heights) ahead and 20 px (0.1) beside: behind, so the front one leads.
+    file = {1: person(200, 440, moves=((5, 100, 1.8),)), 2: person(310, 460, moves=((5, 100, 1.8),))}
+    assert roles_on(run(file, 100), 60) == {1: MEMBER, 2: LEADER}
+
+
 def test_deterministic():
     people = {1: person(400, 450, moves=((10, 29, 2.4), (30, 95, 1.6))), 2: person(300, 442, moves=((16, 95, 1.6),)),
               3: person(188, 424, moves=((20, 95, 1.6),))}
