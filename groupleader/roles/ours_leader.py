@@ -56,8 +56,8 @@ class LeaderChoice:
             proj = sorted(((float(f[frame] @ d) / scale, ev.tid, k) for k, (f, ev) in enumerate(zip(feet, evs))),
                           reverse=True)
             (a, tid, first), (b, _, second) = proj[0], proj[1]
-            if a - b >= self.p.ours_front_margin and self._behind(feet[first][frame], feet[second][frame], a - b, d,
-                                                                  scale):
+            if a - b >= self.p.ours_front_margin and self._behind(feet[first][frame], feet[second][frame],
+                                                                  self._heading(evs[first], evs[second], d)):
                 wins[tid] = wins.get(tid, 0) + 1
         if len(wins) != 1:
             return None
@@ -83,19 +83,30 @@ class LeaderChoice:
         for _, t in proj:
             self.tracks[t].front_chances += 1.0
         (a, first), (b, second) = proj[0], proj[1]
-        if a - b >= self.p.ours_front_margin and self._behind(self.tracks[first].foot, self.tracks[second].foot,
-                                                              a - b, d, scale):
-            self.tracks[first].front_wins += 1.0
+        one, two = self.tracks[first], self.tracks[second]
+        if a - b >= self.p.ours_front_margin and self._behind(one.foot, two.foot, self._heading(one, two, d)):
+            one.front_wins += 1.0
 
-    def _behind(self, front: np.ndarray, second: np.ndarray, lead: float, d: np.ndarray, scale: float) -> bool:
-        """Whether the runner-up walks behind the front-most person, not beside them: the lead
-        along the walking direction ``d`` is at least ``ours_front_cone`` times the runner-up's
-        sideways offset (both in ``scale`` heights). A pair abreast whose line is a little
+    @staticmethod
+    def _heading(one: TrackEvidence, two: TrackEvidence, d: np.ndarray) -> np.ndarray:
+        """The unit heading of two people walking (their mean velocity in heights), else ``d``: a
+        file following a curved path has its front pair's heading, not the whole file's mean."""
+        if one.velocity is None or two.velocity is None:
+            return d
+        v = one.velocity / one.height + two.velocity / two.height
+        n = float(np.hypot(*v))
+        return v / n if n > 0 else d
+
+    def _behind(self, front: np.ndarray, second: np.ndarray, d: np.ndarray) -> bool:
+        """Whether the runner-up (foot ``second``) walks behind the front-most person (foot
+        ``front``), not beside them: along the two's own heading ``d`` the lead is at least
+        ``ours_front_cone`` times the sideways offset. A pair abreast whose line is a little
         askew of their heading shows one of them "in front" by a margin as large as the
         sideways gap; that is no leader (annotations/PROTOCOL.md R4)."""
         if self.p.ours_front_cone <= 0:
             return True
-        side = abs(float((front - second) @ np.array((-d[1], d[0])))) / scale
+        gap = front - second
+        lead, side = float(gap @ d), abs(float(gap @ np.array((-d[1], d[0]))))
         return lead >= self.p.ours_front_cone * side
 
     def _incumbent(self, gid: int, core: list[int]) -> int | None:

@@ -115,11 +115,12 @@ class RoleParams:
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
     ours_front_share: float = 0.6
-    #: ... and only while the runner-up walks behind, not beside: the lead is at least this many
-    #: times their sideways offset (PROTOCOL.md R4: a pair abreast has no leader). 2 (a 27 degree
-    #: cone behind the leader) lies between the labelled leaders' ratios on the GT boxes of the
-    #: four real sequences (3.6-6.7) and the abreast pair's of PETS09-S2L1 (1.1-1.9); tuning
-    #: split, docs/notebook/2026-12-24-multi-group.md. 0: off.
+    #: ... and only while the runner-up walks behind, not beside: along the two's own heading
+    #: the lead is at least this many times their sideways offset (PROTOCOL.md R4: a pair
+    #: abreast has no leader). 2 (a 27 degree cone behind the leader) lies between the labelled
+    #: leaders' median ratios on the GT boxes of the four real sequences (3.6-6.7) and the
+    #: abreast pair's of PETS09-S2L1 (1.1-1.9 while one of them looks ahead); tuning split,
+    #: docs/notebook/2026-12-24-multi-group.md. 0: off.
     ours_front_cone: float = 2.0
     #: Gesticulation (paper 3.1): box motion share above this floor counts, while standing still.
     #: Three-frame differencing already thresholds noise away; a waving forearm changes only
