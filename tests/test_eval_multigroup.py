@@ -4,6 +4,7 @@ folder whose every expected cell and fraction is worked out in the comments."""
 from __future__ import annotations
 
 import pytest
+from clitools import invoke, one_line
 
 from groupleader.core.errors import InputError
 from groupleader.evaluation.formats import render
@@ -126,3 +127,14 @@ def test_group_column_is_checked(tmp_path, text, message):
         return
     with pytest.raises(InputError, match=message):
         read_roles(tmp_path / "r.csv")
+
+
+def test_evaluate_command_line_both_readings(tmp_path):
+    gt, run = _run(tmp_path)
+    result, _ = invoke("evaluate", run, "--gt", gt, "--roles-file", tmp_path / "several.csv", "--format", "md")
+    assert result.exit_code == 0, result.output
+    assert "| 50.0 |" in result.output and "**Groups**" in result.output  # accuracy 5 / 10
+    result, _ = invoke("evaluate", run, "--gt", gt, "--roles-file", tmp_path / "one.csv", "--format", "md")
+    assert result.exit_code == 0 and "| 100.0 |" in result.output and "**Groups**" not in result.output
+    (tmp_path / "bad.csv").write_text("id,role,group\n1,member,\n2,member,A\n")
+    one_line(*invoke("evaluate", run, "--gt", gt, "--roles-file", tmp_path / "bad.csv"), 2, "names no group")
