@@ -267,7 +267,7 @@ _PATH = click.Path(path_type=_Path)
 @click.argument("run_dir", required=False, type=_PATH)
 @click.option("--gt", type=_PATH, help="Ground truth: native CSV, MOT gt.txt (or sequence folder), CVAT video XML.")
 @click.option("--roles-file", "roles_file", type=_PATH,
-              help="Roles of MOT ids (id,role[,first_frame,last_frame]), for a MOT gt.txt.")
+              help="Roles of MOT ids (id,role[,first_frame,last_frame][,group]; a group column scores every group), for a MOT gt.txt.")
 @click.option("--manifest", type=_PATH, help="Dataset manifest (TOML): run or reuse analyze, one row per video.")
 @click.option("--runs", "runs_dir", type=_PATH,
               help="Runs root: RUNS/<video name> run folders of a manifest "
@@ -335,7 +335,7 @@ def evaluate(run_dir, gt, roles_file, manifest, runs_dir, roles_mode, no_run, io
 @click.argument("run_dirs", nargs=-1, type=_PATH)
 @click.option("--gt", type=_PATH, help="Ground truth of the video the RUN_DIRs analysed.")
 @click.option("--roles-file", "roles_file", type=_PATH,
-              help="Roles of MOT ids (id,role[,first_frame,last_frame]), for a MOT gt.txt.")
+              help="Roles of MOT ids (id,role[,first_frame,last_frame][,group]; a group column scores every group), for a MOT gt.txt.")
 @click.option("--roles", "roles", type=RoleLogic(), hidden=True)  # only the old meaning: a roles file
 @click.option("--manifest", type=_PATH, help="Dataset manifest; each --runs holds <video name>/ run folders.")
 @click.option("--runs", "runs_roots", multiple=True, type=_PATH,

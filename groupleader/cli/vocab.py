@@ -58,7 +58,7 @@ VOCABULARY: dict[str, str] = {
     "replace an existing run folder": "--overwrite",
     # what is scored against what
     "ground truth boxes": "--gt",
-    "a roles ground-truth file (id,role[,first_frame,last_frame])": "--roles-file",
+    "a roles ground-truth file (id,role[,first_frame,last_frame][,group])": "--roles-file",
     "a groups ground-truth file": "--groups",
     "score groups per window of N frames": "--group-window",
     "a dataset manifest": "--manifest",
