@@ -429,21 +429,3 @@ def pooled(scores: list[GroupScore], name: str = "Pooled") -> GroupScore:
         for k, v in s.counts.items():
             total.counts[k] += v
     return total
-
-
-def group_table(scores: list[GroupScore], *, notes: list[str] = (), pooled_row: bool = False):
-    """The scores as a report Table (fractions shown as percentages); ``pooled_row``: a last row
-    of the counts summed over the sequences."""
-    import pandas as pd
-
-    from groupleader.evaluation.report import Table
-
-    rows = {s.name: s.row() for s in scores + ([pooled(scores)] if pooled_row else [])}
-    df = pd.DataFrame.from_dict(rows, orient="index", dtype=float)
-    df.index.name = "Sequence"
-    kinds = {c: ("int" if c in ("True groups", "Found groups") else "ratio") for c in df.columns}
-    text = ["Pairwise: pairs of people together. Groups@T: a found group (2+ people) matches a true one when "
-            "they share >= T x the larger group's members (Setti et al. 2015, T = 2/3; 1 = exact). G-MITRE: "
-            "Solera et al. 2016, singletons paired with fake counterparts. A person's group: the one they were "
-            "in on most frames of the span.", *notes]
-    return Table("groups", "Groups", df, kinds, notes=text, summary=int(pooled_row))

@@ -18,6 +18,7 @@ import pandas as pd
 from groupleader.core.errors import InputError
 from groupleader.core.types import FINAL_ROLES
 from groupleader.evaluation.counting import CELLS, role_scores
+from groupleader.evaluation.groups import GroupScore, pooled
 from groupleader.evaluation.metrics import VideoEvaluation
 
 TABLE2_COLUMNS = ("Total frames", "Sampling frame rate", "Sample frames", "Detection boxes", "Leader correct",
@@ -334,12 +335,24 @@ def all_tables(evals: Sequence[VideoEvaluation]) -> list[Table]:
 def groups_table(evals: Sequence[VideoEvaluation]) -> Table:
     """Who shares a group, for evaluations read with several groups (a roles file with a group
     column), pooled over the videos in a last row."""
-    from groupleader.evaluation.groups import group_table
-
     scores = [ev.groups for ev in evals if ev.groups is not None]
     note = ("Multi-group reading: the true groups are the roles file's group column; a video run's tracks are "
             "mapped to the GT ids they matched, and the people are those the ground truth shows on the frames scored.")
     return with_provenance(group_table(scores, notes=[note], pooled_row=len(scores) > 1), evals)
+
+
+def group_table(scores: list[GroupScore], *, notes: list[str] = (), pooled_row: bool = False):
+    """The scores as a report Table (fractions shown as percentages); ``pooled_row``: a last row
+    of the counts summed over the sequences."""
+    rows = {s.name: s.row() for s in scores + ([pooled(scores)] if pooled_row else [])}
+    df = pd.DataFrame.from_dict(rows, orient="index", dtype=float)
+    df.index.name = "Sequence"
+    kinds = {c: ("int" if c in ("True groups", "Found groups") else "ratio") for c in df.columns}
+    text = ["Pairwise: pairs of people together. Groups@T: a found group (2+ people) matches a true one when "
+            "they share >= T x the larger group's members (Setti et al. 2015, T = 2/3; 1 = exact). G-MITRE: "
+            "Solera et al. 2016, singletons paired with fake counterparts. A person's group: the one they were "
+            "in on most frames of the span.", *notes]
+    return Table("groups", "Groups", df, kinds, notes=text, summary=int(pooled_row))
 
 
 def compare_table(variants: dict[str, Sequence[VideoEvaluation]]) -> Table:

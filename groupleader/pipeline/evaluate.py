@@ -161,7 +161,6 @@ def _group_text(run_dir: Path, groups: Path, gt: Path | None, roles: Path | None
                 window: int | None, name: str | None, fmt: str, decimals: int) -> str:
     """The group table of one run against ``groups`` (a file, or ``roles`` to use the roles GT)."""
     from groupleader.evaluation.groups import (
-        group_table,
         groups_from_roles,
         map_tracks_to_gt,
         read_run_groups,
@@ -189,6 +188,7 @@ def _group_text(run_dir: Path, groups: Path, gt: Path | None, roles: Path | None
         notes.append(note)
     if window:
         notes.append(f"scored per window of {window} frames, counts pooled over {score.spans} windows")
+    from groupleader.evaluation.report import group_table
     from groupleader.io.provenance import describe_run, read_params
 
     table = group_table([score], notes=notes)
