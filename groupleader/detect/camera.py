@@ -48,6 +48,10 @@ class CameraStep:
         return np.array([a[0, 0] * x + a[0, 1] * y + a[0, 2] - x, a[1, 0] * x + a[1, 1] * y + a[1, 2] - y])
 
 
+#: Corners sampled by :meth:`CameraEstimator.looks_still` (ours: enough for a share of them to
+#: mean something, few enough to cost a few hundredths of a millisecond).
+STILL_SAMPLE = 24
+
 IDENTITY = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
@@ -85,6 +89,7 @@ class CameraEstimator:
         self._points: np.ndarray | None = None  # (N, 1, 2) float32 corners in the last frame (shrunk)
         self._background: np.ndarray | None = None  # (N,) bool: moved with the camera last frame
         self._last: np.ndarray | None = None  # the last fit (2x3, shrunk pixels)
+        self._sample = None  # looks_still's corners and patch indices, while the corners stay
 
     def shrink(self, gray: np.ndarray) -> np.ndarray:
         f = self.params.camera_scale
@@ -93,9 +98,11 @@ class CameraEstimator:
         h, w = gray.shape
         return cv2.resize(gray, (max(16, round(w * f)), max(16, round(h * f))), interpolation=cv2.INTER_AREA)
 
-    def _corners(self, a: np.ndarray, exclude: np.ndarray | None, existing: np.ndarray | None) -> np.ndarray | None:
-        """New corners of shrunk frame ``a``, away from ``existing`` ones and, when enough remain,
-        from where ``exclude`` (full size) says things moved on their own."""
+    def _corners(self, a: np.ndarray, exclude: np.ndarray | None, existing: np.ndarray | None,
+                 people: np.ndarray | None = None, full: tuple[int, int] | None = None) -> np.ndarray | None:
+        """New corners of shrunk frame ``a``, away from ``existing`` ones and from ``people``'s
+        boxes (full-size xywh of a frame of shape ``full``) and, when enough remain, from where
+        ``exclude`` (full size) says things moved on their own."""
         p = self.params
         distance = max(3, int(round(a.shape[1] / 40)))
         allowed = None
@@ -103,6 +110,16 @@ class CameraEstimator:
             allowed = np.full(a.shape, 255, np.uint8)
             for x, y in existing.reshape(-1, 2).round().astype(int):
                 cv2.circle(allowed, (int(x), int(y)), distance, 0, -1)
+        if people is not None and len(people) and full is not None:
+            # goodFeaturesToTrack's quality is relative to the best corner allowed: with the
+            # people masked out, a bare wall's weaker corners are found too
+            allowed = np.full(a.shape, 255, np.uint8) if allowed is None else allowed
+            fx, fy = a.shape[1] / full[1], a.shape[0] / full[0]
+            for bx, by, bw, bh in np.asarray(people, float):
+                m = p.camera_people_margin * bh
+                x0, y0 = int(np.floor((bx - m + 0.5) * fx - 0.5)), int(np.floor((by - m + 0.5) * fy - 0.5))
+                x1, y1 = int(np.ceil((bx + bw + m + 0.5) * fx - 0.5)), int(np.ceil((by + bh + m + 0.5) * fy - 0.5))
+                cv2.rectangle(allowed, (x0, y0), (x1, y1), 0, -1)
         want = p.camera_corners - (0 if existing is None else len(existing))
         corners = cv2.goodFeaturesToTrack(a, maxCorners=max(1, want), qualityLevel=0.01, minDistance=distance,
                                           blockSize=5, mask=allowed)
@@ -115,21 +132,44 @@ class CameraEstimator:
         keep = small[np.clip(pts[:, 1], 0, a.shape[0] - 1), np.clip(pts[:, 0], 0, a.shape[1] - 1)] == 0
         return corners[keep] if int(keep.sum()) >= 2 * p.camera_min_inliers else corners
 
+    def _in_people(self, pts: np.ndarray, people: np.ndarray | None, f: tuple[float, float]) -> np.ndarray:
+        """(N,) bool: shrunk-pixel points ``pts`` (N, 2) inside a person box of ``people`` (M, 4)
+        full-size xywh, widened by ``camera_people_margin`` of its height on every side."""
+        inside = np.zeros(len(pts), bool)
+        if people is None or not len(people) or not len(pts):
+            return inside
+        fx, fy = f
+        x = (pts[:, 0] + 0.5) / fx - 0.5  # back to full-size pixels
+        y = (pts[:, 1] + 0.5) / fy - 0.5
+        for bx, by, bw, bh in np.asarray(people, float):
+            m = self.params.camera_people_margin * bh
+            inside |= (x >= bx - m) & (x <= bx + bw + m) & (y >= by - m) & (y <= by + bh + m)
+        return inside
+
     def estimate(self, earlier: np.ndarray, later: np.ndarray, *, small_earlier: np.ndarray | None = None,
-                 small_later: np.ndarray | None = None, exclude: np.ndarray | None = None) -> CameraStep | None:
+                 small_later: np.ndarray | None = None, exclude: np.ndarray | None = None,
+                 people: np.ndarray | None = None) -> CameraStep | None:
         """The camera's motion from grey frame ``earlier`` to ``later`` (same (H, W) uint8), or
         None when too few corners agree (a bare wall, a frame filled by people).
 
         ``small_*``: the frames already shrunk by ``camera_scale`` (reused between calls);
         ``exclude``: an (H, W) mask of ``earlier``, nonzero where things moved on their own
-        (consulted when corners are searched anew).
+        (consulted when corners are searched anew); ``people``: (M, 4) xywh person boxes of a
+        recent frame, whose corners are left out of the fit while enough others remain.
         """
         p = self.params
         a = self.shrink(earlier) if small_earlier is None else small_earlier
         b = self.shrink(later) if small_later is None else small_later
         pts, background, last = self._points, self._background, self._last
+        f = (a.shape[1] / earlier.shape[1], a.shape[0] / earlier.shape[0])
+        if pts is not None and people is not None and len(pts):
+            on_people = self._in_people(pts.reshape(-1, 2), people, f)
+            if int((background & ~on_people).sum()) < 2 * p.camera_min_inliers:
+                # The wall runs short of corners (it slid out of view, or it was bare and people
+                # took the first search): the people's corners make room for new ones on it.
+                pts, background = pts[~on_people], background[~on_people]
         if pts is None or len(pts) < max(p.camera_min_inliers, p.camera_corners // 2):
-            new = self._corners(a, exclude, pts)
+            new = self._corners(a, exclude, pts, people, earlier.shape[:2])
             if new is not None and len(new):
                 # corners of a first search all stand for the background until the fit says;
                 # corners added later join it once they have moved with the camera
@@ -153,6 +193,12 @@ class CameraEstimator:
             background = np.ones(len(src), bool)  # too little background left: start over from all
         fy, fx = a.shape[0] / earlier.shape[0], a.shape[1] / earlier.shape[1]
         tol = p.camera_ransac_px * fx
+        # People standing with the wall move as the camera does, and walking ones do not: either
+        # way the wall alone is the camera's motion, so their corners sit out while the wall has
+        # enough (they stay tracked, and count again once out of every box).
+        off_people = background & ~self._in_people(src, people, (fx, fy))
+        if int(off_people.sum()) >= p.camera_min_inliers:
+            background = off_people
         if last is not None:
             # A camera speeds up over frames, a person starts at walking pace: when the
             # background's corners split into two motions (people who stood with the wall start
@@ -183,6 +229,68 @@ class CameraEstimator:
         self._background = agree
         self._last = fit
         return step
+
+    def looks_still(self, earlier: np.ndarray, later: np.ndarray, people: np.ndarray | None = None) -> bool:
+        """A cheap first test (``compensate = auto``): True when a sample of the background's
+        corners (up to ``STILL_SAMPLE``, off ``people``'s boxes) stood still from grey frame
+        ``earlier`` to ``later`` (full size), so the full estimate can be skipped; False when it
+        cannot tell (no corners yet, too few off the people, or enough of them moved).
+
+        One Lucas-Kanade step on a 7x7 patch at each corner, at full size (no pyramid, no shrunk
+        frame): a still camera's corners move by hundredths of a pixel, and one step measures a
+        sub-pixel shift to about a hundredth; ``moved`` asks for ``camera_min_shift`` at a frame
+        corner, so a quarter of it at the sampled corners, on all but ``camera_still_share`` of
+        them, is still."""
+        p = self.params
+        if self._points is None or self._background is None or not len(self._points):
+            return False
+        need = max(3, p.camera_min_inliers // 2)
+        f = p.camera_scale if p.camera_scale < 1.0 else 1.0
+        cache, use = self._sample, None
+        if cache is not None and cache[0] is self._points:
+            use = ~self._in_people(cache[1], people, (f, f))
+        if use is None or int(use.sum()) < need:  # new corners, or people came over the sample
+            cache = self._sample = self._make_sample(earlier.shape, people, f)
+            if cache is None:
+                return False
+            use = ~self._in_people(cache[1], people, (f, f))
+            if int(use.sum()) < need:
+                return False
+        _, _, near, inner = cache
+        e = earlier.ravel()[near[use]].astype(np.float32)  # (N, 9, 9): each corner's patch and a ring
+        i0 = e[:, 1:-1, 1:-1]
+        ix = 0.5 * (e[:, 1:-1, 2:] - e[:, 1:-1, :-2])
+        iy = 0.5 * (e[:, 2:, 1:-1] - e[:, :-2, 1:-1])
+        it = later.ravel()[inner[use]].astype(np.float32) - i0
+        gxx, gxy, gyy = (ix * ix).sum((1, 2)), (ix * iy).sum((1, 2)), (iy * iy).sum((1, 2))
+        bx, by = -(ix * it).sum((1, 2)), -(iy * it).sum((1, 2))
+        det = gxx * gyy - gxy * gxy
+        good = det > 1e-6 * np.maximum(gxx + gyy, 1.0) ** 2
+        if int(good.sum()) < need:
+            return False
+        dx = (gyy * bx - gxy * by)[good] / det[good]
+        dy = (gxx * by - gxy * bx)[good] / det[good]
+        still = np.hypot(dx, dy) < 0.25 * p.camera_min_shift
+        return float(still.mean()) >= 1.0 - p.camera_still_share
+
+    def _make_sample(self, shape: tuple[int, int], people: np.ndarray | None, f: float):
+        """(points, (N, 2) shrunk corners, (N, 9, 9) and (N, 7, 7) flat pixel indices of their
+        full-size patches) for :meth:`looks_still`, or None when too few background corners."""
+        pts = self._points.reshape(-1, 2)
+        idx = np.flatnonzero(self._background & ~self._in_people(pts, people, (f, f)))
+        h, w = shape
+        x = np.rint((pts[idx, 0] + 0.5) / f - 0.5).astype(np.int64)
+        y = np.rint((pts[idx, 1] + 0.5) / f - 0.5).astype(np.int64)
+        r = 3
+        inside = (x >= r + 1) & (x < w - r - 1) & (y >= r + 1) & (y < h - r - 1)
+        idx, x, y = idx[inside], x[inside], y[inside]
+        if len(idx) < max(3, self.params.camera_min_inliers // 2):
+            return None
+        keep = np.arange(0, len(idx), max(1, len(idx) // STILL_SAMPLE))[:STILL_SAMPLE]
+        idx, x, y = idx[keep], x[keep], y[keep]
+        ring = np.arange(-r - 1, r + 2)
+        near = (y[:, None, None] + ring[None, :, None]) * w + x[:, None, None] + ring[None, None, :]
+        return self._points, pts[idx].copy(), near, near[:, 1:-1, 1:-1].copy()
 
     def moved(self, step: CameraStep | None, shape: tuple[int, int]) -> bool:
         """Did the camera move (``compensate = auto``)? The fit moves a frame corner by at least

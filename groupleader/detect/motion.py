@@ -150,29 +150,43 @@ class MotionDetector:
         self.last_mask: np.ndarray | None = None
         self.last_step: CameraStep | None = None
         self.last_moved = False
+        self._moving = False  # auto: the camera has been found to move
 
-    def _estimate(self, gray: np.ndarray) -> np.ndarray | None:
+    def _estimate(self, gray: np.ndarray, people: np.ndarray | None = None) -> np.ndarray | None:
         """The camera's motion from the last grey frame to ``gray`` when it is to be used."""
         self.last_step, self.last_moved = None, False
         if self._camera is None:
             return None
-        small = self._camera.shrink(gray)
-        earlier, small_earlier = (self._grays[-1], self._small) if self._grays else (None, None)
-        self._small = small
-        if earlier is None or small_earlier is None or earlier.shape != gray.shape:
+        earlier = self._grays[-1] if self._grays else None
+        if earlier is None or earlier.shape != gray.shape:
+            self._small = None
             return None
+        if self.compensate == "auto" and not self._moving and self._camera.looks_still(earlier, gray, people):
+            # A cheap test says the camera stood still: no estimate (a still camera costs a
+            # few hundredths of a millisecond a frame, not the full estimate's ~1 ms).
+            self._small = None
+            return None
+        small_earlier = self._small if self._small is not None else self._camera.shrink(earlier)
+        small = self._camera.shrink(gray)
+        self._small = small
         step = self._camera.estimate(earlier, gray, small_earlier=small_earlier, small_later=small,
-                                     exclude=self.last_mask)
+                                     exclude=self.last_mask, people=people)
         self.last_step = step
         if step is None:
             return None
-        if self.compensate == "auto" and not self._camera.moved(step, gray.shape):
-            return None
+        if self.compensate == "auto" and not self._moving:
+            if not self._camera.moved(step, gray.shape):
+                return None
+            # A camera found moving is a moving platform: from here on every frame's estimate is
+            # used, so its slow drifts, halts and sub-threshold steps are undone too (the boxes'
+            # first-frame coordinates add them all up); a still camera never gets here.
+            self._moving = True
         self.last_moved = True
         return step.affine
 
-    def update(self, image: np.ndarray) -> MotionBox | None:
-        """Add the next frame (H, W, 3) BGR; return the motion box of the frame before it."""
+    def update(self, image: np.ndarray, people: np.ndarray | None = None) -> MotionBox | None:
+        """Add the next frame (H, W, 3) BGR; return the motion box of the frame before it.
+        ``people``: (M, 4) xywh person boxes of a recent frame, kept out of the camera's estimate."""
         gray = to_gray(image)
         if self.params.blur_sigma > 0:
             gray = cv2.GaussianBlur(gray, (0, 0), self.params.blur_sigma)
@@ -181,9 +195,10 @@ class MotionDetector:
             self._grays.clear()
             self._warps.clear()
             self._run = 0
+            self._moving = False
             if self._camera is not None:
                 self._camera.reset()
-        warp = self._estimate(gray)
+        warp = self._estimate(gray, people)
         if self._grays:
             self._warps.append(warp)
         self._grays.append(gray)

@@ -12,7 +12,7 @@ from groupleader.core.params import CHOICES, _ranges, check_ranges
 
 _ranges("motion", "threshold:0..255 erode:>=0 max_deviation_frac:>0 max_deviation_intensity:>0 "
                   "min_changed_pixels:>=0 min_persistence:>=1 blur_sigma:>=0 camera_scale:(0..1] camera_corners:>=4 "
-                  "camera_min_inliers:>=3 camera_ransac_px:>0 camera_min_shift:>=0 camera_still_share:0..1")
+                  "camera_min_inliers:>=3 camera_ransac_px:>0 camera_min_shift:>=0 camera_still_share:0..1 camera_people_margin:>=0")
 _ranges("hog", "win_stride:>=1 padding:>=0 scale:>1 group_threshold:>=0 nms_overlap:(0..1] upscale:>0 "
                "max_width:>=64 box_fraction:(0..1] auto_frames:>=1 auto_margin:>0 auto_min:>0 min_level:>=0 "
                "levels_margin:>=0")
@@ -83,6 +83,11 @@ class MotionParams:
     #: groupleader.detect.camera). Chosen on datasets/synthetic seed 0, still camera: where a group
     #: starts walking in step, a quarter or more of the corners are still the wall's.
     camera_still_share: float = 0.2
+    #: Corners inside the latest person boxes, each widened by this share of its height on every
+    #: side (the boxes are a few frames old), are left out of the fit while enough others remain
+    #: (ours; norfair's MotionEstimator masks the detections the same way): a group that walks
+    #: while the robot turns holds more corners than a bare wall, and the fit would follow it.
+    camera_people_margin: float = 0.25
 
 
 @dataclass(frozen=True)

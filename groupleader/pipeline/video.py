@@ -159,6 +159,8 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     # frame's 3x3 map there, by frame in flight), so the camera's turn is no one's walking.
     steady: dict[int, np.ndarray] = {}
     to_first = np.eye(3)
+    # The latest frame's person boxes: the camera's estimate leaves their corners out.
+    seen_people: list[np.ndarray | None] = [None]
     def make_hog():
         return PeopleDetector(params=params.hog)
 
@@ -184,6 +186,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
             motion_boxes[frame.index] = item.box
             if leader is not None:
                 masks[frame.index] = item.mask
+            seen_people[0] = dets.xywh
             with clock("matching"):
                 dets.motion = box_motion(item.mask, dets.xywh)
                 matched = matcher.update(dets, frame.index, image=frame.image)
@@ -239,7 +242,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                 if frame is None:
                     break
                 with clock("motion"):
-                    box = motion.update(frame.image)  # the box of the previous frame
+                    box = motion.update(frame.image, seen_people[0])  # the box of the previous frame
                     if motion.last_step is not None:
                         cameras[frame.index] = (motion.last_step, motion.last_moved)
                         if motion.last_moved:
