@@ -216,3 +216,92 @@ def test_boxes_go_to_the_first_frames_coordinates_and_back():
     assert np.allclose(_mapped(there, np.linalg.inv(m)).xywh, dets.xywh)
     assert _mapped_box(MotionBox(100, 50, 40, 120), m) == MotionBox(93, 56, 42, 126)
     assert _mapped_box(None, m) is None
+
+
+# --- person boxes, latching, the cheap still test -------------------------------------------
+
+def group_on_panning_wall():
+    """Grey frames (240x320) of a textured wall and a "group" in front of it (another texture,
+    180x250 px: more corners than the wall around it), and the group's box on each frame. As in
+    the cameraman scene filmed from a turning robot: everyone stands, the camera starts to turn
+    (1.5 px/frame) with the group standing, then the group walks (3 px/frame against the wall)."""
+    rng = np.random.default_rng(4)
+    wall = np.full((240, 520), 110, np.uint8)  # a bare wall with a few small paintings
+    for px, py in zip(rng.integers(10, 500, 40), np.r_[rng.integers(2, 16, 20), rng.integers(212, 226, 20)]):
+        wall[py:py + 12, px:px + 12] = 30 if px % 2 else 200
+    wall = cv2.GaussianBlur(wall, (0, 0), 1.0)
+    crowd = textured((180, 250), seed=2)
+    frames, boxes = [], []
+    cam, walk = 0.0, 0.0
+    for k in range(16):
+        cam += 1.5 if k >= 3 else 0.0
+        walk += 3.0 if k >= 7 else 0.0
+        img = cv2.warpAffine(wall, similarity(1.0, -40 - cam, 0.0), (320, 240), flags=cv2.INTER_LINEAR)
+        x = int(round(20 - cam + walk + 40))
+        img[30:210, x:x + 250] = crowd
+        frames.append(img)
+        boxes.append((x, 30, 250, 180))
+    return frames, boxes
+
+
+def test_person_boxes_keep_a_walking_group_out_of_the_fit():
+    frames, boxes = group_on_panning_wall()
+    errors = {}
+    for with_boxes in (True, False):
+        est = CameraEstimator(params=MotionParams(camera_people_margin=0.0))
+        est.estimate(frames[0], frames[1])  # no boxes yet: the first corners are mostly the group's
+        errors[with_boxes] = []
+        for k in range(2, len(frames)):
+            people = np.array([boxes[k - 1]], float) if with_boxes else None
+            step = est.estimate(frames[k - 1], frames[k], people=people)
+            truth = similarity(1.0, -1.5 if k >= 3 else 0.0, 0.0)
+            errors[with_boxes].append(np.inf if step is None else step_error(step.affine, truth))
+            if with_boxes and k == 2:  # the wall was short of corners: the group's made room
+                x, y, w, h = boxes[k]
+                pts = est._points.reshape(-1, 2) / 0.5
+                on = (pts[:, 0] >= x) & (pts[:, 0] <= x + w) & (pts[:, 1] >= y) & (pts[:, 1] <= y + h)
+                assert on.sum() <= 2 and len(pts) >= 20  # was 140 of 150 (a corner at its edge may stay)
+    assert max(errors[True]) < 0.75
+    # without the boxes the fit follows the group once it walks (3 px against the wall)
+    assert max(errors[False][5:]) > 2.0
+
+
+def step_error(a, b, w=320, h=240):
+    corners = np.array([[0, 0, 1], [w - 1, 0, 1], [0, h - 1, 1], [w - 1, h - 1, 1]], float)
+    return float(np.max(np.hypot(*(corners @ a.T - corners @ b.T).T)))
+
+
+def test_auto_keeps_compensating_once_the_camera_moved():
+    # the camera pans for 5 frames, then stands: every later frame's estimate is used too
+    moving, _ = panning(n=6, speed=1.5, square=False)
+    still = [moving[-1].copy() for _ in range(4)]
+    det = MotionDetector(params=MotionParams(compensate="auto"))
+    used = []
+    for f in moving + still:
+        det.update(f)
+        used.append(det.last_moved)
+    assert used[1] and all(used[1:])
+    assert shift(det.last_step.affine, (240, 320)) < 0.1
+
+
+@pytest.mark.parametrize("dx, still", [(0.0, True), (0.6, False), (3.0, False)])
+def test_the_cheap_still_test_tells_a_still_camera(dx, still):
+    rng = np.random.default_rng(5)
+    a = textured()
+    noisy = np.clip(a.astype(int) + rng.normal(0, 2, a.shape).round().astype(int), 0, 255).astype(np.uint8)
+    est = CameraEstimator()
+    assert not est.looks_still(a, noisy)  # no corners yet: it cannot tell
+    est.estimate(a, noisy)
+    b = cv2.warpAffine(noisy, similarity(1.0, dx, 0.0), (320, 240), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    assert est.looks_still(noisy, b) is still
+
+
+def test_a_still_camera_skips_the_full_estimate(monkeypatch):
+    frames, _ = panning(n=10, speed=0.0)
+    calls = []
+    estimate = CameraEstimator.estimate
+    monkeypatch.setattr(CameraEstimator, "estimate", lambda self, *a, **k: calls.append(1) or estimate(self, *a, **k))
+    det = MotionDetector(params=MotionParams(compensate="auto"))
+    for f in frames:
+        det.update(f)
+    assert len(calls) == 1  # the second frame's, which finds the corners; the still test after it

@@ -166,8 +166,15 @@ class CameraEstimator:
             on_people = self._in_people(pts.reshape(-1, 2), people, f)
             if int((background & ~on_people).sum()) < 2 * p.camera_min_inliers:
                 # The wall runs short of corners (it slid out of view, or it was bare and people
-                # took the first search): the people's corners make room for new ones on it.
-                pts, background = pts[~on_people], background[~on_people]
+                # took the first search): the people's corners make room for new ones on it,
+                # when it has enough to fit.
+                new = self._corners(a, exclude, pts[~on_people], people, earlier.shape[:2])
+                n_new = 0 if new is None else len(new)
+                if int((background & ~on_people).sum()) + n_new >= p.camera_min_inliers:
+                    pts, background = pts[~on_people], background[~on_people]
+                    if n_new:
+                        pts = np.concatenate([pts, new]) if len(pts) else new
+                        background = np.concatenate([background, np.zeros(n_new, bool)])
         if pts is None or len(pts) < max(p.camera_min_inliers, p.camera_corners // 2):
             new = self._corners(a, exclude, pts, people, earlier.shape[:2])
             if new is not None and len(new):
