@@ -3,8 +3,8 @@
 
     python benchmarks/camera_motion.py [--scenario stationary-soft] [--seed 101] [--frames 150] [--repeat 3]
 
-Cost: the motion stage (``MotionDetector.update``) per 640x480 frame, ``compensate`` = on / auto
-against off in the same process, on the panning scene and on the same scene from a still camera;
+Cost: the motion stage (``MotionDetector.update``, given each frame's person boxes as the pipeline
+gives them) per 640x480 frame, ``compensate`` = on / auto against off in the same process, on the panning scene and on the same scene from a still camera;
 a ratio against ``off`` and the milliseconds it adds. Accuracy: the largest corner displacement
 error (px) of each frame-to-frame estimate against the renderer's true camera motion, for ours
 and for norfair (a translation model and a homography model, its defaults otherwise, fed with
@@ -36,17 +36,29 @@ def frames_of(scenario: str, seed: int, n: int, camera: str):
     return scene, [f for f, _, _ in out], [rows for _, rows, _ in out]
 
 
-def time_motion(frames, compensate: str, repeat: int, scale: float) -> float:
-    """Best-of-``repeat`` CPU seconds per frame of MotionDetector.update over ``frames``.
+def people_of(gt_rows, lag: int = 3) -> list[np.ndarray | None]:
+    """Each frame's person boxes as the pipeline hands them to the motion stage: a few frames
+    old (the ground-truth boxes ``lag`` frames back, standing in for the latest detections)."""
+    out = []
+    for k in range(len(gt_rows)):
+        rows = gt_rows[max(0, k - lag)]
+        out.append(np.array([[r["x"], r["y"], r["w"], r["h"]] for r in rows], float) if rows else None)
+    return out
+
+
+def time_motion(frames, compensate: str, repeat: int, scale: float, people=None) -> float:
+    """Best-of-``repeat`` CPU seconds per frame of MotionDetector.update over ``frames``
+    (``people``: each frame's person boxes, as :func:`people_of`).
 
     CPU time of this process on one OpenCV thread, not wall time: on a shared, loaded machine
     the wall time of a millisecond call is mostly waiting for a core."""
     best = np.inf
+    people = people or [None] * len(frames)
     for _ in range(repeat):
         det = MotionDetector(params=MotionParams(compensate=compensate, camera_scale=scale))
         t0 = time.process_time()
-        for f in frames:
-            det.update(f)
+        for f, p in zip(frames, people):
+            det.update(f, p)
         best = min(best, (time.process_time() - t0) / len(frames))
     return best
 
@@ -62,14 +74,14 @@ def corner_error(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.hypot(*(pa - pb).T)))
 
 
-def ours_errors(scene, frames, scale: float) -> list[float]:
+def ours_errors(scene, frames, scale: float, people=None) -> list[float]:
     import cv2
 
     est = CameraEstimator(params=MotionParams(camera_scale=scale))
     grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
     errs = []
     for k in range(2, len(frames) + 1):
-        step = est.estimate(grays[k - 2], grays[k - 1])
+        step = est.estimate(grays[k - 2], grays[k - 1], people=None if people is None else people[k - 1])
         if step is not None:
             errs.append(corner_error(step.affine, frame_to_frame(scene.path, k)))
     return errs
@@ -135,15 +147,16 @@ def main() -> int:
           f"{args.frames} frames 640x480, camera_scale {args.scale}")
     for camera in ("pan", "walk", "still"):
         scene, frames, rows = frames_of(args.scenario, args.seed, args.frames, camera)
-        off = time_motion(frames, "off", args.repeat, args.scale)
+        people = people_of(rows)
+        off = time_motion(frames, "off", args.repeat, args.scale, people)
         line = [f"{camera:5s} off {off * 1e3:6.2f} ms/frame"]
         for mode in ("auto", "on"):
-            t = time_motion(frames, mode, args.repeat, args.scale)
+            t = time_motion(frames, mode, args.repeat, args.scale, people)
             line.append(f"{mode} {t * 1e3:6.2f} ms ({t / off:4.2f}x, +{(t - off) * 1e3:5.2f} ms)")
         print("; ".join(line))
         if camera == "still":
             continue
-        errs = ours_errors(scene, frames, args.scale)
+        errs = ours_errors(scene, frames, args.scale, people)
         print(f"  ours: {len(errs)}/{len(frames) - 1} frames estimated, corner error mean {np.mean(errs):.3f} px, "
               f"p95 {np.percentile(errs, 95):.3f}, max {np.max(errs):.3f}")
         for model in ("translation", "homography"):

@@ -153,6 +153,7 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[101, 102])
     ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     ap.add_argument("--fast", action="store_true", help="analyze --fast (HOG every 6th frame)")
+    ap.add_argument("--roles", nargs="+", choices=("ours", "paper"), default=["ours", "paper"])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--no-other-way", action="store_true",
                     help="skip the moving scenes with the compensation the other way (ours off, paper on)")
@@ -166,7 +167,7 @@ def main() -> int:
                 d = args.work / "scenes" / f"{scenario}-{seed}-{camera}"
                 if not (d / "gt.csv").is_file():
                     _run(["groupleader", "synth", scenario, "--seed", str(seed), "--camera", camera, "--out", str(d)])
-                for roles in ("ours", "paper"):
+                for roles in args.roles:
                     if args.no_other_way and roles == "paper" and camera != "still":
                         jobs.append((scenario, seed, camera, roles, "on"))
                         continue

@@ -52,6 +52,12 @@ class CameraStep:
 #: mean something, few enough to cost a few hundredths of a millisecond).
 STILL_SAMPLE = 24
 
+#: Frames a corner search that found fewer than ``camera_min_inliers // 4`` new corners waits
+#: before the next, half as many after one that found more (ours): the camera moves a few pixels
+#: meanwhile, a bare wall shows nothing new, and a search costs about a millisecond. A frame
+#: with too few corners to fit searches at once.
+SEARCH_WAIT = 8
+
 IDENTITY = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
@@ -90,6 +96,7 @@ class CameraEstimator:
         self._background: np.ndarray | None = None  # (N,) bool: moved with the camera last frame
         self._last: np.ndarray | None = None  # the last fit (2x3, shrunk pixels)
         self._sample = None  # looks_still's corners and patch indices, while the corners stay
+        self._since_search, self._search_wait = 0, 0  # frames since the last corner search; how many it asks
 
     def shrink(self, gray: np.ndarray) -> np.ndarray:
         f = self.params.camera_scale
@@ -132,19 +139,22 @@ class CameraEstimator:
         keep = small[np.clip(pts[:, 1], 0, a.shape[0] - 1), np.clip(pts[:, 0], 0, a.shape[1] - 1)] == 0
         return corners[keep] if int(keep.sum()) >= 2 * p.camera_min_inliers else corners
 
+    def _searched(self, found: int) -> None:
+        self._since_search = 0
+        self._search_wait = SEARCH_WAIT // 2 if found >= max(1, self.params.camera_min_inliers // 4) else SEARCH_WAIT
+
     def _in_people(self, pts: np.ndarray, people: np.ndarray | None, f: tuple[float, float]) -> np.ndarray:
         """(N,) bool: shrunk-pixel points ``pts`` (N, 2) inside a person box of ``people`` (M, 4)
         full-size xywh, widened by ``camera_people_margin`` of its height on every side."""
-        inside = np.zeros(len(pts), bool)
         if people is None or not len(people) or not len(pts):
-            return inside
+            return np.zeros(len(pts), bool)
         fx, fy = f
         x = (pts[:, 0] + 0.5) / fx - 0.5  # back to full-size pixels
         y = (pts[:, 1] + 0.5) / fy - 0.5
-        for bx, by, bw, bh in np.asarray(people, float):
-            m = self.params.camera_people_margin * bh
-            inside |= (x >= bx - m) & (x <= bx + bw + m) & (y >= by - m) & (y <= by + bh + m)
-        return inside
+        b = np.asarray(people, float).reshape(-1, 4)
+        m = self.params.camera_people_margin * b[:, 3]
+        x0, y0, x1, y1 = b[:, 0] - m, b[:, 1] - m, b[:, 0] + b[:, 2] + m, b[:, 1] + b[:, 3] + m
+        return ((x[:, None] >= x0) & (x[:, None] <= x1) & (y[:, None] >= y0) & (y[:, None] <= y1)).any(axis=1)
 
     def estimate(self, earlier: np.ndarray, later: np.ndarray, *, small_earlier: np.ndarray | None = None,
                  small_later: np.ndarray | None = None, exclude: np.ndarray | None = None,
@@ -162,7 +172,10 @@ class CameraEstimator:
         b = self.shrink(later) if small_later is None else small_later
         pts, background, last = self._points, self._background, self._last
         f = (a.shape[1] / earlier.shape[1], a.shape[0] / earlier.shape[0])
-        if pts is not None and people is not None and len(pts):
+        # Searches are spaced out (SEARCH_WAIT), unless too few corners are left to fit.
+        self._since_search += 1
+        may_search = pts is None or len(pts) < p.camera_min_inliers or self._since_search >= self._search_wait
+        if may_search and pts is not None and people is not None and len(pts):
             on_people = self._in_people(pts.reshape(-1, 2), people, f)
             if int((background & ~on_people).sum()) < 2 * p.camera_min_inliers:
                 # The wall runs short of corners (it slid out of view, or it was bare and people
@@ -170,13 +183,16 @@ class CameraEstimator:
                 # when it has enough to fit.
                 new = self._corners(a, exclude, pts[~on_people], people, earlier.shape[:2])
                 n_new = 0 if new is None else len(new)
+                self._searched(n_new)
+                may_search = len(pts) < p.camera_min_inliers  # searched on this frame already
                 if int((background & ~on_people).sum()) + n_new >= p.camera_min_inliers:
                     pts, background = pts[~on_people], background[~on_people]
                     if n_new:
                         pts = np.concatenate([pts, new]) if len(pts) else new
                         background = np.concatenate([background, np.zeros(n_new, bool)])
-        if pts is None or len(pts) < max(p.camera_min_inliers, p.camera_corners // 2):
+        if may_search and (pts is None or len(pts) < max(p.camera_min_inliers, p.camera_corners // 2)):
             new = self._corners(a, exclude, pts, people, earlier.shape[:2])
+            self._searched(0 if new is None else len(new))
             if new is not None and len(new):
                 # corners of a first search all stand for the background until the fit says;
                 # corners added later join it once they have moved with the camera
