@@ -256,7 +256,7 @@ def test_person_boxes_keep_a_walking_group_out_of_the_fit():
             step = est.estimate(frames[k - 1], frames[k], people=people)
             truth = similarity(1.0, -1.5 if k >= 3 else 0.0, 0.0)
             errors[with_boxes].append(np.inf if step is None else step_error(step.affine, truth))
-            if with_boxes and k == 2:  # the wall was short of corners: the group's made room
+            if with_boxes and k == 6:  # the wall was short of corners: the group's made room (searches wait 4 frames)
                 x, y, w, h = boxes[k]
                 pts = est._points.reshape(-1, 2) / 0.5
                 on = (pts[:, 0] >= x) & (pts[:, 0] <= x + w) & (pts[:, 1] >= y) & (pts[:, 1] <= y + h)
