@@ -5,9 +5,15 @@ usual global-motion recipe (the one norfair's ``camera_motion.MotionEstimator`` 
 ``videostab`` use): corners (Shi and Tomasi 1994, ``goodFeaturesToTrack``) on the earlier frame,
 tracked into the later one by pyramidal Lucas-Kanade (Bouguet 2000), and a RANSAC fit (Fischler
 and Bolles 1981) of a similarity (shift, zoom, roll: ``estimateAffinePartial2D``), so the people
-who move on their own are the outliers. Corners where the last motion mask changed are left out
-when enough remain, so a group walking in step cannot outvote the wall. The fit runs on a frame
+who move on their own are the outliers. Corners inside the latest person boxes (the pipeline
+passes them; norfair asks its users for the same mask) and where the last motion mask changed are
+left out when enough remain, so a group walking in step cannot outvote the wall, and when the
+wall runs short of corners the people's make room for new ones on it. The fit runs on a frame
 shrunk by ``camera_scale`` and is mapped back to full-size pixels.
+
+:meth:`CameraEstimator.looks_still` is the cheap first test of ``compensate = auto``: one
+Lucas-Kanade step on a few background corners at full size says whether the camera stood still,
+and only when it cannot say so is the full estimate made.
 
 :func:`shift` measures a transform by how far it moves the frame's corners, which decides
 whether the camera moved at all (``motion.compensate = auto``), together with how many corners

@@ -6,7 +6,9 @@ standard-deviation test) and reported only once motion has persisted for more th
 
 From a moving camera (``MotionParams.compensate``; ours) the earlier and later frames are first
 warped onto the current one by the camera's estimated motion (:mod:`groupleader.detect.camera`),
-and the strip along the border that one of them does not cover is left out of the mask.
+and the strip along the border that one of them does not cover is left out of the mask. Under
+``auto`` a camera once found moving is compensated on every later frame (a robot that halts
+still drifts and bobs by fractions of a pixel, which add up in the first frame's coordinates).
 """
 
 from __future__ import annotations
@@ -133,7 +135,8 @@ class MotionDetector:
     ``compensate`` overrides ``params.compensate`` (the pipeline passes
     :func:`effective_compensate`). After each update, :attr:`last_step` is the camera's estimated
     motion from the frame before to this one (None: not estimated, or no fit) and
-    :attr:`last_moved` whether it was used (the camera moved, or ``compensate = on``).
+    :attr:`last_moved` whether it was used (``compensate = on``, or the camera moved on this or an
+earlier frame).
     """
 
     def __init__(self, *, params: MotionParams = MotionParams(), compensate: str | None = None):
