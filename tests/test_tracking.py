@@ -276,12 +276,13 @@ def test_a_person_apart_from_the_tracked_one_still_starts_a_track():
     assert sorted(out.track_ids.tolist()) == [1, 2]
 
 
-def stop_while_hidden(recover_iou):
+def stop_while_hidden(recover_iou, gap_spread=TrackingParams().gap_spread):
     """A person walks right at 10 px/frame for 10 frames, is missed 8 frames while stopping,
     and is found where they were last seen: the velocity carries the prediction 90 px on
     (IoU 0, centre 0.75 heights away: cost 1 + 0.5 * 0.75 > max_cost 1.2). No image, so no
     re-identification by appearance. Returns the ids before and after."""
-    tracker = PersonTracker(params=TrackingParams(n_init=1, max_lost=30, recover_iou=recover_iou))
+    tracker = PersonTracker(params=TrackingParams(n_init=1, max_lost=30, recover_iou=recover_iou,
+                                                  gap_spread=gap_spread))
     for t in range(10):
         before = tracker.update(Detections(np.array([(100 + 10 * t, 100, 40, 120)], float), np.ones(1)), t + 1)
     for t in range(10, 18):
@@ -292,7 +293,11 @@ def stop_while_hidden(recover_iou):
 
 def test_person_stopping_while_hidden_is_recovered_from_the_last_box():
     assert stop_while_hidden(0.5) == ([1], [1])
-    assert stop_while_hidden(1.0) == ([1], [2])  # without it: a new person
+    # Without it the gap margin still finds them: 8 missed frames at the filter's ~10 px/frame
+    # grow both boxes by ~40 px a side (buffered IoU ~0.1) ...
+    assert stop_while_hidden(1.0) == ([1], [1])
+    # ... and without either, a new person.
+    assert stop_while_hidden(1.0, gap_spread=0.0) == ([1], [2])
 
 
 def test_a_shorter_box_on_the_same_person_stays_in_the_gate():
@@ -337,3 +342,88 @@ def test_appearance_on_disputed_pairs_only_assigns_as_on_every_pair():
         assert tracker._assign(lazy, p.max_cost) == tracker._assign(full, p.max_cost)
         asked_fewer += len(features.asked) < n
     assert asked_fewer > 50  # and it did skip histograms
+
+
+def scene_clipped(people) -> np.ndarray:
+    """:func:`scene` with boxes clipped to the frame."""
+    image = np.full((H, W, 3), 110, np.uint8)
+    for (x, y, w, h), colour in people:
+        x0, y0, x1, y1 = max(int(round(x)), 0), max(int(round(y)), 0), min(int(round(x + w)), W), min(int(round(y + h)), H)
+        if x1 > x0 and y1 > y0:
+            image[y0:y1, x0:x1] = (50, 50, 50)
+            image[max(int(y + 0.15 * h), 0):int(y + 0.65 * h), x0:x1] = colour
+    return image
+
+
+def leave_and_enter(gap, params=TrackingParams(n_init=1)):
+    """A walks right along the top at 4 px/frame and leaves at the right edge; ``gap`` frames
+    later B, dressed alike, enters at the right edge 220 px (2.75 heights) lower, walking left.
+    Returns (A's id, B's id)."""
+    tracker = PersonTracker(params=params)
+    frame = 0
+
+    def feed(boxes):
+        nonlocal frame
+        frame += 1
+        b = np.array(boxes, float).reshape(-1, 4)
+        return tracker.update(Detections(b, np.ones(len(b))), frame, image=scene_clipped([(x, RED) for x in boxes]))
+
+    for x in range(400, W - 32 + 1, 4):
+        a = feed([(x, 20, 32, 80)]).track_ids.tolist()
+    for _ in range(gap):
+        feed([])
+    for t in range(6):
+        b = feed([(W - 32 - 4 * t, 240, 32, 80)]).track_ids.tolist()
+    return a, b
+
+
+def test_someone_entering_elsewhere_does_not_take_the_id_of_someone_who_left():
+    # 50 frames at A's 4 px/frame is 200 px of walking, short of the 220 px between where A
+    # left and where B enters: B cannot be A. The reach the tracker used to give, 1 + 0.05 x 50
+    # heights (280 px) from A's last box, gave B A's id (as on rendered Zara01).
+    assert leave_and_enter(50) == ([1], [2])
+    assert leave_and_enter(30) == ([1], [2])
+
+
+def test_person_walking_on_behind_a_companion_keeps_their_id():
+    """A (red, 4 px/frame) catches up with B (blue, 3 px/frame, in front of A), is hidden by
+    B from the first frame their boxes overlap until A is clear of B again (63 frames, past
+    ``max_lost``: only appearance can bring A back), then walks on ahead."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1))
+    a_ids, b_ids = set(), set()
+    for t in range(110):
+        a, b = (130 + 4 * t, 100, 32, 80), (200 + 3 * t, 120, 32, 80)
+        hidden = a[0] + a[2] > b[0] and a[0] < b[0] + b[2]
+        people = [(b, BLUE)] if hidden else [(a, RED), (b, BLUE)]
+        boxes = np.array([box for box, _ in people], float)
+        out = tracker.update(Detections(boxes, np.ones(len(boxes))), t + 1, image=scene_clipped(people))
+        if not hidden:
+            a_ids.add(id_of(out, a))
+        b_ids.add(id_of(out, b))
+    assert a_ids == {1} and b_ids == {2}
+
+
+def speeding_up_while_hidden(step):
+    """A person walks right at 3 px/frame for 20 frames, is missed for 16 frames while walking
+    1.8 times as fast, and is seen again for 4 frames; ``step`` 2 keeps every second frame (the
+    same walk at half the frame rate: 6 px/frame, 8 missed frames). No image: motion only.
+    Returns the ids given on the last frame."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1))
+    for k, t in enumerate(range(0, 40, step)):
+        x = 50 + 3 * min(t, 20) + 5.4 * max(t - 20, 0)
+        if 20 <= t < 36:
+            tracker.update(Detections.empty(), k + 1)
+            continue
+        out = tracker.update(Detections(np.array([(x, 100, 40, 100)], float), np.ones(1)), k + 1)
+    return out.track_ids.tolist()
+
+
+def test_person_kept_across_a_gap_at_half_the_frame_rate(monkeypatch):
+    # The prediction falls 38 px short in both; at half the rate it had 8 frames, not 16, to
+    # widen its covariance, and the gate measured per frame refused it. The margin in the
+    # person's own displacement is the same in pixels at either rate.
+    assert speeding_up_while_hidden(1) == [1]
+    assert speeding_up_while_hidden(2) == [1]
+    monkeypatch.setattr(PersonTracker, "_gap_margin", lambda self, mean, missed: np.zeros(len(mean)))
+    assert speeding_up_while_hidden(1) == [1]
+    assert speeding_up_while_hidden(2) == [2]  # without the margin: a new person

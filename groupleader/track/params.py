@@ -346,11 +346,19 @@ class TrackingParams:
     #: costs about 0.1 ms a box, and clothes do not change within a fifth of a second).
     feature_every: int = 5
     #: Re-identification of a lost person: Bhattacharyya distance at most this (0 = identical)
-    #: and a centre within ``reid_radius`` box heights of where they were last seen, plus
-    #: ``reid_speed`` heights per frame away (ours; tuned: 0.5 re-identifies one more person than 0.35).
+    #: (ours; tuned: 0.5 re-identifies one more person than 0.35) and a centre in reach of where
+    #: they could be: within ``reid_radius`` of their box height plus ``gap_spread`` of the
+    #: distance their own displacement per frame covers over the gap, of the segment from their
+    #: last box to where that displacement carries it (``PersonTracker._gap_distance``).
     reid_distance: float = 0.5
     reid_radius: float = 1.0
-    reid_speed: float = 0.05
+    #: After a gap, where a person may be is measured in their own displacement per frame (the
+    #: filter's velocity), not in frames of the declared rate: this share of the distance it
+    #: covers over the frames they were missed widens the motion match (Mahalanobis gate and
+    #: buffered IoU, ``PersonTracker._gap_margin``) and the re-identification reach. 0.5 (ours,
+    #: chosen before measuring): a walker's heading within about 30 degrees of the one they
+    #: were last seen with (sin 30 deg = 0.5), or a walker slowing down.
+    gap_spread: float = 0.5
 
     def __post_init__(self) -> None:
         if self.n_init < 1 or self.max_lost < 0 or self.reid_frames < 0 or self.feature_every < 1:
