@@ -276,13 +276,12 @@ def test_a_person_apart_from_the_tracked_one_still_starts_a_track():
     assert sorted(out.track_ids.tolist()) == [1, 2]
 
 
-def stop_while_hidden(recover_iou, gap_spread=TrackingParams().gap_spread):
+def stop_while_hidden(recover_iou):
     """A person walks right at 10 px/frame for 10 frames, is missed 8 frames while stopping,
     and is found where they were last seen: the velocity carries the prediction 90 px on
     (IoU 0, centre 0.75 heights away: cost 1 + 0.5 * 0.75 > max_cost 1.2). No image, so no
     re-identification by appearance. Returns the ids before and after."""
-    tracker = PersonTracker(params=TrackingParams(n_init=1, max_lost=30, recover_iou=recover_iou,
-                                                  gap_spread=gap_spread))
+    tracker = PersonTracker(params=TrackingParams(n_init=1, max_lost=30, recover_iou=recover_iou))
     for t in range(10):
         before = tracker.update(Detections(np.array([(100 + 10 * t, 100, 40, 120)], float), np.ones(1)), t + 1)
     for t in range(10, 18):
@@ -293,11 +292,7 @@ def stop_while_hidden(recover_iou, gap_spread=TrackingParams().gap_spread):
 
 def test_person_stopping_while_hidden_is_recovered_from_the_last_box():
     assert stop_while_hidden(0.5) == ([1], [1])
-    # Without it the gap margin still finds them: 8 missed frames at the filter's ~10 px/frame
-    # grow both boxes by ~40 px a side (buffered IoU ~0.1) ...
-    assert stop_while_hidden(1.0) == ([1], [1])
-    # ... and without either, a new person.
-    assert stop_while_hidden(1.0, gap_spread=0.0) == ([1], [2])
+    assert stop_while_hidden(1.0) == ([1], [2])  # without it: a new person
 
 
 def test_a_shorter_box_on_the_same_person_stays_in_the_gate():
@@ -403,27 +398,49 @@ def test_person_walking_on_behind_a_companion_keeps_their_id():
     assert a_ids == {1} and b_ids == {2}
 
 
-def speeding_up_while_hidden(step):
-    """A person walks right at 3 px/frame for 20 frames, is missed for 16 frames while walking
-    1.8 times as fast, and is seen again for 4 frames; ``step`` 2 keeps every second frame (the
-    same walk at half the frame rate: 6 px/frame, 8 missed frames). No image: motion only.
-    Returns the ids given on the last frame."""
+def hidden_walker(step):
+    """A (red) walks right at 4 px/frame for 20 frames, is hidden for 60 frames while walking on
+    (past ``max_lost`` 3: only appearance can bring A back) and is seen for 5 more; ``step`` 2
+    keeps every second frame (the same walk at half the frame rate: 8 px/frame, 30 hidden
+    frames). Blue stands still at the right. Returns A's ids before and after."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1, max_lost=3))
+    blue = ((560, 200, 32, 80), BLUE)
+    for k, t in enumerate(range(0, 85, step)):
+        a = ((40 + 4 * t, 60, 32, 80), RED)
+        people = [blue] if 20 <= t < 80 else [a, blue]
+        boxes = np.array([box for box, _ in people], float)
+        out = tracker.update(Detections(boxes, np.ones(len(boxes))), k + 1, image=scene(people))
+        if t < 20:
+            before = id_of(out, a[0])
+    return before, id_of(out, a[0])
+
+
+def test_hidden_walker_reidentified_at_either_frame_rate():
+    # A reappears 240 px (3 heights) from where A was last seen, where A's own displacement
+    # per frame carries A over the gap, at either rate. The reach the tracker used to give,
+    # 1 + 0.05 heights per frame, was 4 heights after 60 frames but 2.5 after 30: at half the
+    # frame rate A came back as someone new.
+    assert hidden_walker(1) == (1, 1)
+    assert hidden_walker(2) == (1, 1)
+
+
+def test_someone_entering_where_another_left_gets_a_new_id():
+    """A walks out at the right edge; 50 frames later B, dressed alike, enters at that very
+    spot walking left. A's box carried by A's 4 px/frame over the gap lies wholly outside the
+    frame: A left the view, so B is someone new, although B is where A was last seen."""
     tracker = PersonTracker(params=TrackingParams(n_init=1))
-    for k, t in enumerate(range(0, 40, step)):
-        x = 50 + 3 * min(t, 20) + 5.4 * max(t - 20, 0)
-        if 20 <= t < 36:
-            tracker.update(Detections.empty(), k + 1)
-            continue
-        out = tracker.update(Detections(np.array([(x, 100, 40, 100)], float), np.ones(1)), k + 1)
-    return out.track_ids.tolist()
+    frame = 0
 
+    def feed(boxes):
+        nonlocal frame
+        frame += 1
+        b = np.array(boxes, float).reshape(-1, 4)
+        return tracker.update(Detections(b, np.ones(len(b))), frame, image=scene_clipped([(x, RED) for x in boxes]))
 
-def test_person_kept_across_a_gap_at_half_the_frame_rate(monkeypatch):
-    # The prediction falls 38 px short in both; at half the rate it had 8 frames, not 16, to
-    # widen its covariance, and the gate measured per frame refused it. The margin in the
-    # person's own displacement is the same in pixels at either rate.
-    assert speeding_up_while_hidden(1) == [1]
-    assert speeding_up_while_hidden(2) == [1]
-    monkeypatch.setattr(PersonTracker, "_gap_margin", lambda self, mean, missed: np.zeros(len(mean)))
-    assert speeding_up_while_hidden(1) == [1]
-    assert speeding_up_while_hidden(2) == [2]  # without the margin: a new person
+    for x in range(400, W - 32 + 1, 4):
+        a = feed([(x, 100, 32, 80)]).track_ids.tolist()
+    for _ in range(50):
+        feed([])
+    for t in range(6):
+        b = feed([(W - 32 - 4 * t, 100, 32, 80)]).track_ids.tolist()
+    assert (a, b) == ([1], [2])

@@ -347,18 +347,18 @@ class TrackingParams:
     feature_every: int = 5
     #: Re-identification of a lost person: Bhattacharyya distance at most this (0 = identical)
     #: (ours; tuned: 0.5 re-identifies one more person than 0.35) and a centre in reach of where
-    #: they could be: within ``reid_radius`` of their box height plus ``gap_spread`` of the
-    #: distance their own displacement per frame covers over the gap, of the segment from their
-    #: last box to where that displacement carries it (``PersonTracker._gap_distance``).
+    #: they could be (``PersonTracker._gap_distance``): within ``reid_radius`` of their box
+    #: height plus ``reid_spread`` of the distance their own displacement per frame covers over
+    #: the gap, of the segment from their last box to where that displacement carries it; no
+    #: one once that carries their last box wholly out of the frame (they left the view). The
+    #: reach is measured on the footage, so it is the same in pixels at any frame rate.
     reid_distance: float = 0.5
     reid_radius: float = 1.0
-    #: After a gap, where a person may be is measured in their own displacement per frame (the
-    #: filter's velocity), not in frames of the declared rate: this share of the distance it
-    #: covers over the frames they were missed widens the motion match (Mahalanobis gate and
-    #: buffered IoU, ``PersonTracker._gap_margin``) and the re-identification reach. 0.5 (ours,
-    #: chosen before measuring): a walker's heading within about 30 degrees of the one they
-    #: were last seen with (sin 30 deg = 0.5), or a walker slowing down.
-    gap_spread: float = 0.5
+    #: 0.5 (ours, chosen before measuring): a walker's heading within about 30 degrees of the
+    #: one they were last seen with (sin 30 deg = 0.5), or a walker slowing down. Replaces
+    #: ``reid_speed`` (0.05 heights per frame in any direction: after the 68 frames a person
+    #: who left rendered Zara01 was away, 4.4 heights, reaching someone entering elsewhere).
+    reid_spread: float = 0.5
 
     def __post_init__(self) -> None:
         if self.n_init < 1 or self.max_lost < 0 or self.reid_frames < 0 or self.feature_every < 1:

@@ -230,36 +230,20 @@ class PersonTracker:
             # Every pairwise quantity once per frame; the stages below take submatrices.
             predicted = to_xywh(mean[:, :4])
             iou = iou_matrix(predicted, boxes)
-            state = np.array([t.state for t in tracks])
-            seen = np.array([frame_index - t.last_frame for t in tracks])
-            # A person missed for a while may have drifted from the constant-velocity prediction
-            # by a share of the distance their own displacement per frame covers meanwhile
-            # (``_gap_margin``): the gate and the overlap allow that much more, in pixels.
-            margin = self._gap_margin(mean, np.where(state == TENTATIVE, 0, seen - max(steps, 0)))
             innov = z[None, :, :] - mean[:, None, :4]
             gate_s = s
-            if p.gate_height_noise != 1.0 or margin.any():
-                gate_s = s.copy()
+            if p.gate_height_noise != 1.0:
                 # HOG's box of one person jumps by 20-30 % in height between frames (a partial
                 # body found at another pyramid level): the gate allows more height noise.
+                gate_s = s.copy()
                 gate_s[:, 3, 3] += (p.gate_height_noise ** 2 - 1.0) * (p.std_position * mean[:, 3]) ** 2
-                gate_s[:, 0, 0] += margin ** 2
-                gate_s[:, 1, 1] += margin ** 2
             maha = np.einsum("tni,tij,tnj->tn", innov, np.linalg.inv(gate_s), innov)
             inside = maha <= p.gate
             dist = np.linalg.norm(innov[:, :, :2], axis=2)
             height = np.maximum(mean[:, 3][:, None], z[None, :, 3])
-            overlap = iou
-            if margin.any():
-                # The buffered IoU of Yang et al. 2023 ("Hard to track objects with irregular
-                # motions and similar appearances? Make it easier by buffering the matching
-                # space", C-BIoU): both boxes grown by the margin on every side.
-                overlap = iou.copy()
-                for i in np.flatnonzero(margin > 0):
-                    m = margin[i]
-                    grown = boxes + np.array([-m, -m, 2 * m, 2 * m])
-                    overlap[i] = iou_matrix(predicted[i:i + 1] + np.array([-m, -m, 2 * m, 2 * m]), grown)[0]
-            motion = np.where(inside, (1.0 - overlap) + p.centre_weight * dist / height, _INF)
+            motion = np.where(inside, (1.0 - iou) + p.centre_weight * dist / height, _INF)
+            state = np.array([t.state for t in tracks])
+            seen = np.array([frame_index - t.last_frame for t in tracks])
             high = np.flatnonzero((scores >= p.low_score) & (scores >= p.high_score))
             low = np.flatnonzero((scores >= p.low_score) & (scores < p.high_score))
 
@@ -414,8 +398,8 @@ class PersonTracker:
     def _reid_cost(self, tracks: list[PersonTrack], z: np.ndarray, features: _LazyFeatures, dets: np.ndarray,
                    frame_index: int) -> np.ndarray:
         """(T, N) appearance distance of lost people to the boxes ``dets`` (measurements ``z``)
-        in reach of where they were last seen; _INF elsewhere."""
-        far = self._gap_distance(tracks, z, frame_index) > 1.0
+        in reach of where they could be (:meth:`_gap_distance`); _INF elsewhere."""
+        far = self._gap_distance(tracks, z, frame_index, features.image.shape[:2]) > 1.0
         cost = np.full(far.shape, _INF)
         near = np.flatnonzero(~far.all(axis=0))
         if len(near):
@@ -424,37 +408,37 @@ class PersonTracker:
             cost[:, near] = np.where(far[:, near] | (found.sum(1) <= 0)[None, :], _INF, dist)
         return cost
 
-    def _gap_margin(self, mean: np.ndarray, missed: np.ndarray) -> np.ndarray:
-        """(T,) pixels a person may have drifted from their prediction after ``missed`` (T,)
-        frames unmatched: ``gap_spread`` of the distance their displacement per frame (the
-        filter's velocity, ``mean`` (T, 8)) covers over them. In units of the footage: every
-        second frame doubles the displacement per frame and halves the frames missed."""
-        speed = np.linalg.norm(mean[:, 4:6], axis=1)
-        return self.params.gap_spread * speed * np.maximum(missed, 0)
-
-    def _gap_distance(self, tracks: list[PersonTrack], z: np.ndarray, frame_index: int) -> np.ndarray:
+    def _gap_distance(self, tracks: list[PersonTrack], z: np.ndarray, frame_index: int,
+                      frame_shape: tuple[int, int] | None = None) -> np.ndarray:
         """(T, N) distance of each box centre (measurements ``z``) from where each person could
-        be after their gap, as a share of the reach (<= 1: in reach).
+        be after their gap, as a share of the reach (<= 1: in reach; inf: they left the view).
 
-        Where a person could be is measured on the footage, not on the declared frame rate: the
-        segment from the centre of the box they were last seen with to where their own observed
+        Where a person could be is measured on the footage, not in frames of a declared rate: the
+        segment from the centre of the box they were last seen with to where their own
         displacement per frame (the filter's velocity at their last box) carries it over the gap,
-        widened by ``reid_radius`` of their box height plus ``gap_spread`` of the distance that
-        displacement covers over the gap. Someone who walked out of view at one edge is then not
-        in reach of someone entering 250 px away along it, a person stopping or walking on
-        behind a companion is, and the reach follows footage at another frame rate (every
-        second frame: twice the displacement per frame, half the gap in frames)."""
+        widened by ``reid_radius`` of their box height plus ``reid_spread`` of the distance that
+        displacement covers over the gap. A person stopping or walking on behind a companion is
+        in reach; someone who walked out at one edge is not in reach of someone entering 250 px
+        away along it; and the reach is the same in pixels at another frame rate (every second
+        frame: twice the displacement per frame, half the frames). With ``frame_shape`` (rows,
+        cols), a person whose last box, carried that far, lies wholly outside the frame has left
+        the view: whoever enters later, even where they left, is taken for someone else."""
         p = self.params
-        last = to_measurement(np.stack([t.last_box for t in tracks]))
+        last_box = np.stack([t.last_box for t in tracks])
+        last = to_measurement(last_box)
         gap = np.array([frame_index - t.last_frame for t in tracks], dtype=float)
-        start = last[:, :2]
         run = np.stack([t.mean[4:6] for t in tracks]) * gap[:, None]  # (T, 2) px over the gap
         length2 = (run ** 2).sum(axis=1)
-        rel = z[None, :, :2] - start[:, None, :]  # (T, N, 2)
+        rel = z[None, :, :2] - last[:, None, :2]  # (T, N, 2) from the last centre
         along = np.clip(np.einsum("tnk,tk->tn", rel, run) / np.maximum(length2, 1e-12)[:, None], 0.0, 1.0)
         off = np.linalg.norm(rel - along[:, :, None] * run[:, None, :], axis=2)
-        reach = last[:, 3] * p.reid_radius + p.gap_spread * np.sqrt(length2)
-        return off / np.maximum(reach, 1e-9)[:, None]
+        reach = last[:, 3] * p.reid_radius + p.reid_spread * np.sqrt(length2)
+        out = off / np.maximum(reach, 1e-9)[:, None]
+        if frame_shape is not None:
+            rows, cols = frame_shape
+            x, y = last_box[:, 0] + run[:, 0], last_box[:, 1] + run[:, 1]
+            out[(x + last_box[:, 2] < 0) | (x > cols) | (y + last_box[:, 3] < 0) | (y > rows)] = np.inf
+        return out
 
     def _remember(self, track: PersonTrack, feature: np.ndarray, frame_index: int) -> None:
         if feature.sum() <= 0:
