@@ -350,11 +350,11 @@ def scene_clipped(people) -> np.ndarray:
     return image
 
 
-def leave_and_enter(gap, params=TrackingParams(n_init=1)):
-    """A walks right along the top at 4 px/frame and leaves at the right edge; ``gap`` frames
-    later B, dressed alike, enters at the right edge 220 px (2.75 heights) lower, walking left.
+def leave_and_enter(gap, row_a=20, row_b=240):
+    """A walks right along row ``row_a`` at 4 px/frame and leaves at the right edge; ``gap``
+    frames later B, dressed alike, enters at the right edge on row ``row_b``, walking left.
     Returns (A's id, B's id)."""
-    tracker = PersonTracker(params=params)
+    tracker = PersonTracker(params=TrackingParams(n_init=1))
     frame = 0
 
     def feed(boxes):
@@ -364,11 +364,11 @@ def leave_and_enter(gap, params=TrackingParams(n_init=1)):
         return tracker.update(Detections(b, np.ones(len(b))), frame, image=scene_clipped([(x, RED) for x in boxes]))
 
     for x in range(400, W - 32 + 1, 4):
-        a = feed([(x, 20, 32, 80)]).track_ids.tolist()
+        a = feed([(x, row_a, 32, 80)]).track_ids.tolist()
     for _ in range(gap):
         feed([])
     for t in range(6):
-        b = feed([(W - 32 - 4 * t, 240, 32, 80)]).track_ids.tolist()
+        b = feed([(W - 32 - 4 * t, row_b, 32, 80)]).track_ids.tolist()
     return a, b
 
 
@@ -425,22 +425,6 @@ def test_hidden_walker_reidentified_at_either_frame_rate():
 
 
 def test_someone_entering_where_another_left_gets_a_new_id():
-    """A walks out at the right edge; 50 frames later B, dressed alike, enters at that very
-    spot walking left. A's box carried by A's 4 px/frame over the gap lies wholly outside the
-    frame: A left the view, so B is someone new, although B is where A was last seen."""
-    tracker = PersonTracker(params=TrackingParams(n_init=1))
-    frame = 0
-
-    def feed(boxes):
-        nonlocal frame
-        frame += 1
-        b = np.array(boxes, float).reshape(-1, 4)
-        return tracker.update(Detections(b, np.ones(len(b))), frame, image=scene_clipped([(x, RED) for x in boxes]))
-
-    for x in range(400, W - 32 + 1, 4):
-        a = feed([(x, 100, 32, 80)]).track_ids.tolist()
-    for _ in range(50):
-        feed([])
-    for t in range(6):
-        b = feed([(W - 32 - 4 * t, 100, 32, 80)]).track_ids.tolist()
-    assert (a, b) == ([1], [2])
+    # A's box carried by A's 4 px/frame over the 50 frames lies wholly outside the frame: A
+    # left the view, so B is someone new, although B enters where A was last seen.
+    assert leave_and_enter(50, row_a=100, row_b=100) == ([1], [2])
