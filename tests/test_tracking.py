@@ -373,11 +373,29 @@ def leave_and_enter(gap, row_a=20, row_b=240):
 
 
 def test_someone_entering_elsewhere_does_not_take_the_id_of_someone_who_left():
-    # 50 frames at A's 4 px/frame is 200 px of walking, short of the 220 px between where A
-    # left and where B enters: B cannot be A. The reach the tracker used to give, 1 + 0.05 x 50
-    # heights (280 px) from A's last box, gave B A's id (as on rendered Zara01).
+    # A's 4 px/frame carries A's last box out of the frame within the 30 or 50 frames: A left
+    # the view. The reach the tracker used to give, 1 + 0.05 x 50 heights (280 px) from A's
+    # last box in any direction, gave B, 220 px lower, A's id at 50 (as on rendered Zara01).
     assert leave_and_enter(50) == ([1], [2])
     assert leave_and_enter(30) == ([1], [2])
+
+
+def test_someone_off_a_hidden_persons_path_does_not_take_their_id():
+    """A walks right at 2 px/frame and vanishes mid-frame for 50 frames; then B, dressed alike,
+    appears 100 px on and 220 px (2.75 heights) below where A vanished, off A's path. A's own
+    displacement reaches 100 px along the path, plus 1 height and half of 100 px across it (130
+    px): B is someone else. The old reach (1 + 0.05 x 50 heights = 280 px in any direction, B
+    at 242 px) gave B A's id. Returns (A's id, B's id)."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1))
+    for t in range(20):
+        a = (260 + 2 * t, 20, 32, 80)
+        first = tracker.update(Detections(np.array([a], float), np.ones(1)), t + 1, image=scene([(a, RED)]))
+    for t in range(20, 70):
+        tracker.update(Detections.empty(), t + 1, image=scene([]))
+    for t in range(70, 75):
+        b = (400 + 2 * (t - 70), 240, 32, 80)
+        out = tracker.update(Detections(np.array([b], float), np.ones(1)), t + 1, image=scene([(b, RED)]))
+    assert (first.track_ids.tolist(), out.track_ids.tolist()) == ([1], [2])
 
 
 def test_person_walking_on_behind_a_companion_keeps_their_id():
