@@ -20,7 +20,8 @@ few frames comes back as someone new. This tracker follows the systems built sin
   detection box"): low-score boxes cannot start a track but keep a confirmed one alive;
 - a hue-saturation histogram of the torso (Algabri and Choi 2020, "Deep-learning-based indoor
   human following of mobile robot using color feature") that re-identifies a person who
-  reappears within ``reid_frames``, wherever the motion model had lost them.
+  reappears within ``reid_frames`` near where their own displacement could have taken them
+  (``PersonTracker._gap_distance``), and no one once it has taken them out of view.
 
 Same interface as :class:`groupleader.track.matching.Matcher`. A frame's boxes are taken in one
 canonical order (score descending, then position and size), whatever order the detector lists them
