@@ -337,3 +337,112 @@ def test_appearance_on_disputed_pairs_only_assigns_as_on_every_pair():
         assert tracker._assign(lazy, p.max_cost) == tracker._assign(full, p.max_cost)
         asked_fewer += len(features.asked) < n
     assert asked_fewer > 50  # and it did skip histograms
+
+
+def scene_clipped(people) -> np.ndarray:
+    """:func:`scene` with boxes clipped to the frame."""
+    image = np.full((H, W, 3), 110, np.uint8)
+    for (x, y, w, h), colour in people:
+        x0, y0, x1, y1 = max(int(round(x)), 0), max(int(round(y)), 0), min(int(round(x + w)), W), min(int(round(y + h)), H)
+        if x1 > x0 and y1 > y0:
+            image[y0:y1, x0:x1] = (50, 50, 50)
+            image[max(int(y + 0.15 * h), 0):int(y + 0.65 * h), x0:x1] = colour
+    return image
+
+
+def leave_and_enter(gap, row_a=20, row_b=240):
+    """A walks right along row ``row_a`` at 4 px/frame and leaves at the right edge; ``gap``
+    frames later B, dressed alike, enters at the right edge on row ``row_b``, walking left.
+    Returns (A's id, B's id)."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1))
+    frame = 0
+
+    def feed(boxes):
+        nonlocal frame
+        frame += 1
+        b = np.array(boxes, float).reshape(-1, 4)
+        return tracker.update(Detections(b, np.ones(len(b))), frame, image=scene_clipped([(x, RED) for x in boxes]))
+
+    for x in range(400, W - 32 + 1, 4):
+        a = feed([(x, row_a, 32, 80)]).track_ids.tolist()
+    for _ in range(gap):
+        feed([])
+    for t in range(6):
+        b = feed([(W - 32 - 4 * t, row_b, 32, 80)]).track_ids.tolist()
+    return a, b
+
+
+def test_someone_entering_elsewhere_does_not_take_the_id_of_someone_who_left():
+    # A's 4 px/frame carries A's last box out of the frame within the 30 or 50 frames: A left
+    # the view. The reach the tracker used to give, 1 + 0.05 x 50 heights (280 px) from A's
+    # last box in any direction, gave B, 220 px lower, A's id at 50 (as on rendered Zara01).
+    assert leave_and_enter(50) == ([1], [2])
+    assert leave_and_enter(30) == ([1], [2])
+
+
+def test_someone_off_a_hidden_persons_path_does_not_take_their_id():
+    """A walks right at 2 px/frame and vanishes mid-frame for 50 frames; then B, dressed alike,
+    appears 100 px on and 220 px (2.75 heights) below where A vanished, off A's path. A's own
+    displacement reaches 100 px along the path, plus 1 height and half of 100 px across it (130
+    px): B is someone else. The old reach (1 + 0.05 x 50 heights = 280 px in any direction, B
+    at 242 px) gave B A's id. Returns (A's id, B's id)."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1))
+    for t in range(20):
+        a = (260 + 2 * t, 20, 32, 80)
+        first = tracker.update(Detections(np.array([a], float), np.ones(1)), t + 1, image=scene([(a, RED)]))
+    for t in range(20, 70):
+        tracker.update(Detections.empty(), t + 1, image=scene([]))
+    for t in range(70, 75):
+        b = (400 + 2 * (t - 70), 240, 32, 80)
+        out = tracker.update(Detections(np.array([b], float), np.ones(1)), t + 1, image=scene([(b, RED)]))
+    assert (first.track_ids.tolist(), out.track_ids.tolist()) == ([1], [2])
+
+
+def test_person_walking_on_behind_a_companion_keeps_their_id():
+    """A (red, 4 px/frame) catches up with B (blue, 3 px/frame, in front of A), is hidden by
+    B from the first frame their boxes overlap until A is clear of B again (63 frames, past
+    ``max_lost``: only appearance can bring A back), then walks on ahead."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1))
+    a_ids, b_ids = set(), set()
+    for t in range(110):
+        a, b = (130 + 4 * t, 100, 32, 80), (200 + 3 * t, 120, 32, 80)
+        hidden = a[0] + a[2] > b[0] and a[0] < b[0] + b[2]
+        people = [(b, BLUE)] if hidden else [(a, RED), (b, BLUE)]
+        boxes = np.array([box for box, _ in people], float)
+        out = tracker.update(Detections(boxes, np.ones(len(boxes))), t + 1, image=scene_clipped(people))
+        if not hidden:
+            a_ids.add(id_of(out, a))
+        b_ids.add(id_of(out, b))
+    assert a_ids == {1} and b_ids == {2}
+
+
+def hidden_walker(step):
+    """A (red) walks right at 4 px/frame for 20 frames, is hidden for 60 frames while walking on
+    (past ``max_lost`` 3: only appearance can bring A back) and is seen for 5 more; ``step`` 2
+    keeps every second frame (the same walk at half the frame rate: 8 px/frame, 30 hidden
+    frames). Blue stands still at the right. Returns A's ids before and after."""
+    tracker = PersonTracker(params=TrackingParams(n_init=1, max_lost=3))
+    blue = ((560, 200, 32, 80), BLUE)
+    for k, t in enumerate(range(0, 85, step)):
+        a = ((40 + 4 * t, 60, 32, 80), RED)
+        people = [blue] if 20 <= t < 80 else [a, blue]
+        boxes = np.array([box for box, _ in people], float)
+        out = tracker.update(Detections(boxes, np.ones(len(boxes))), k + 1, image=scene(people))
+        if t < 20:
+            before = id_of(out, a[0])
+    return before, id_of(out, a[0])
+
+
+def test_hidden_walker_reidentified_at_either_frame_rate():
+    # A reappears 240 px (3 heights) from where A was last seen, where A's own displacement
+    # per frame carries A over the gap, at either rate. The reach the tracker used to give,
+    # 1 + 0.05 heights per frame, was 4 heights after 60 frames but 2.5 after 30: at half the
+    # frame rate A came back as someone new.
+    assert hidden_walker(1) == (1, 1)
+    assert hidden_walker(2) == (1, 1)
+
+
+def test_someone_entering_where_another_left_gets_a_new_id():
+    # A's box carried by A's 4 px/frame over the 50 frames lies wholly outside the frame: A
+    # left the view, so B is someone new, although B enters where A was last seen.
+    assert leave_and_enter(50, row_a=100, row_b=100) == ([1], [2])

@@ -20,7 +20,8 @@ few frames comes back as someone new. This tracker follows the systems built sin
   detection box"): low-score boxes cannot start a track but keep a confirmed one alive;
 - a hue-saturation histogram of the torso (Algabri and Choi 2020, "Deep-learning-based indoor
   human following of mobile robot using color feature") that re-identifies a person who
-  reappears within ``reid_frames``, wherever the motion model had lost them.
+  reappears within ``reid_frames`` near where their own displacement could have taken them
+  (``PersonTracker._gap_distance``), and no one once it has taken them out of view.
 
 Same interface as :class:`groupleader.track.matching.Matcher`. A frame's boxes are taken in one
 canonical order (score descending, then position and size), whatever order the detector lists them
@@ -398,12 +399,8 @@ class PersonTracker:
     def _reid_cost(self, tracks: list[PersonTrack], z: np.ndarray, features: _LazyFeatures, dets: np.ndarray,
                    frame_index: int) -> np.ndarray:
         """(T, N) appearance distance of lost people to the boxes ``dets`` (measurements ``z``)
-        in reach of where they were last seen; _INF elsewhere."""
-        p = self.params
-        last = to_measurement(np.stack([t.last_box for t in tracks]))
-        gap = np.array([frame_index - t.last_frame for t in tracks], dtype=float)
-        reach = last[:, 3] * (p.reid_radius + p.reid_speed * gap)
-        far = np.linalg.norm(last[:, None, :2] - z[None, :, :2], axis=2) > reach[:, None]
+        in reach of where they could be (:meth:`_gap_distance`); _INF elsewhere."""
+        far = self._gap_distance(tracks, z, frame_index, features.image.shape[:2]) > 1.0
         cost = np.full(far.shape, _INF)
         near = np.flatnonzero(~far.all(axis=0))
         if len(near):
@@ -411,6 +408,38 @@ class PersonTracker:
             dist = bhattacharyya(np.stack([t.feature for t in tracks]), found)
             cost[:, near] = np.where(far[:, near] | (found.sum(1) <= 0)[None, :], _INF, dist)
         return cost
+
+    def _gap_distance(self, tracks: list[PersonTrack], z: np.ndarray, frame_index: int,
+                      frame_shape: tuple[int, int] | None = None) -> np.ndarray:
+        """(T, N) distance of each box centre (measurements ``z``) from where each person could
+        be after their gap, as a share of the reach (<= 1: in reach; inf: they left the view).
+
+        Where a person could be is measured on the footage, not in frames of a declared rate: the
+        segment from the centre of the box they were last seen with to where their own
+        displacement per frame (the filter's velocity at their last box) carries it over the gap,
+        widened by ``reid_radius`` of their box height plus ``reid_spread`` of the distance that
+        displacement covers over the gap. A person stopping or walking on behind a companion is
+        in reach; someone who walked out at one edge is not in reach of someone entering 250 px
+        away along it; and the reach is the same in pixels at another frame rate (every second
+        frame: twice the displacement per frame, half the frames). With ``frame_shape`` (rows,
+        cols), a person whose last box, carried that far, lies wholly outside the frame has left
+        the view: whoever enters later, even where they left, is taken for someone else."""
+        p = self.params
+        last_box = np.stack([t.last_box for t in tracks])
+        last = to_measurement(last_box)
+        gap = np.array([frame_index - t.last_frame for t in tracks], dtype=float)
+        run = np.stack([t.mean[4:6] for t in tracks]) * gap[:, None]  # (T, 2) px over the gap
+        length2 = (run ** 2).sum(axis=1)
+        rel = z[None, :, :2] - last[:, None, :2]  # (T, N, 2) from the last centre
+        along = np.clip(np.einsum("tnk,tk->tn", rel, run) / np.maximum(length2, 1e-12)[:, None], 0.0, 1.0)
+        off = np.linalg.norm(rel - along[:, :, None] * run[:, None, :], axis=2)
+        reach = last[:, 3] * p.reid_radius + p.reid_spread * np.sqrt(length2)
+        out = off / np.maximum(reach, 1e-9)[:, None]
+        if frame_shape is not None:
+            rows, cols = frame_shape
+            x, y = last_box[:, 0] + run[:, 0], last_box[:, 1] + run[:, 1]
+            out[(x + last_box[:, 2] < 0) | (x > cols) | (y + last_box[:, 3] < 0) | (y > rows)] = np.inf
+        return out
 
     def _remember(self, track: PersonTrack, feature: np.ndarray, frame_index: int) -> None:
         if feature.sum() <= 0:
