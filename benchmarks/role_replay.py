@@ -24,6 +24,7 @@ import argparse
 import copy as copylib
 import json
 import pickle
+import shutil
 import sys
 import tempfile
 import time
@@ -170,9 +171,33 @@ def _params_from_dict(d: dict):
 
 
 def _replay_job(args) -> dict:
-    path, sets, check = args
+    path, sets, check, keep = args
+    path = Path(path)
+    if keep:
+        out = Path(keep) / path.parent.name / path.stem
+        if out.exists():
+            shutil.rmtree(out)
+        r = replay_one(path, sets, out, check)
+        r["run"] = str(out)
+        return r
     with tempfile.TemporaryDirectory(prefix="replay-") as tmp:
-        return replay_one(Path(path), sets, Path(tmp) / "run", check)
+        return replay_one(path, sets, Path(tmp) / "run", check)
+
+
+def mirror_agreement(records: list[dict], cache: Path) -> dict[str, float]:
+    """Per sequence (every frame): share of matched boxes whose roles agree between the original
+    and the mirror copy (benchmarks/mirror_agreement.py's measure)."""
+    from benchmarks.mirror_agreement import agreement
+
+    runs = {(r["copy"], r["sequence"]): Path(r["run"]) for r in records if r["speed"] == "all"}
+    out = {}
+    for (c, s), run in sorted(runs.items()):
+        if c != "original" or ("mirror", s) not in runs:
+            continue
+        width = json.loads((cache / "copies" / "mirror" / s / "done.json").read_text())["size"][0]
+        matched, agree, _ = agreement(run, runs[("mirror", s)], width, 0.5)
+        out[s] = round(100.0 * agree / max(1, matched), 1)
+    return out
 
 
 def summary(records: list[dict]) -> dict:
@@ -208,6 +233,9 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--jobs", type=int, default=1)
     rep.add_argument("--json", type=Path)
     rep.add_argument("--tables", action="store_true")
+    rep.add_argument("--keep", type=Path, help="write the replayed run folders here (else temporary)")
+    rep.add_argument("--agreement", type=Path, metavar="CACHE",
+                     help="also the mirror agreement per sequence (needs --keep; CACHE: the suite's --cache)")
     args = ap.parse_args(argv)
     if args.cmd == "record":
         from benchmarks.stability import checked_arguments
@@ -252,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     began = time.process_time()
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
-            records = list(pool.map(_replay_job, [(str(p), sets, args.check) for p in paths]))
+            records = list(pool.map(_replay_job, [(str(p), sets, args.check, args.keep) for p in paths]))
     else:
         records = [_replay_job((str(p), sets, args.check)) for p in paths]
     if args.json:
@@ -264,7 +292,8 @@ def main(argv: list[str] | None = None) -> int:
         seqs = list(dict.fromkeys(r["sequence"] for r in records))
         print(robustness.render(records, [c.name for c in robustness.COPIES], seqs, ["ours"],
                                 [s for s in ("all", "fast") if s in args.speeds]))
-    print(json.dumps({"set": sets, **summary(records), "cpu_s": round(time.process_time() - began, 1)}))
+    extra = {"agreement": mirror_agreement(records, args.agreement)} if args.agreement and args.keep else {}
+    print(json.dumps({"set": sets, **summary(records), **extra, "cpu_s": round(time.process_time() - began, 1)}))
     return 0
 
 

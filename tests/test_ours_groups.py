@@ -178,9 +178,6 @@ def test_analyze_tracks_defaults_find_both_groups_and_the_one_group_logics_say_s
     meta = json.loads((tmp_path / "n" / "params.json").read_text())["params"]
     assert res.exit_code == 0 and meta["roles"]["mode"] == "ours" and meta["tracks"]["groups"] == "logic"
     assert "note:" not in res.output  # ours frame by frame names every group
-    res = runner.invoke(cli, ["analyze-tracks", str(p), "--set", "tracks.groups=logic", "--set",
-                              "roles.ours_max_groups=1", "--out", str(tmp_path / "m")])
-    assert res.exit_code == 0 and "note: roles.ours_max_groups=1" in res.output, res.output
     res = runner.invoke(cli, ["analyze-tracks", str(p), "--roles", "paper", "--pedestrians", "--out",
                               str(tmp_path / "pp")])  # the preset asked for with the paper's logic: pairs decide
     tracks = json.loads((tmp_path / "pp" / "params.json").read_text())["params"]["tracks"]

@@ -175,7 +175,7 @@ def test_ours_gives_the_roles_to_the_largest_group(big_first):
     people = {i + 1: p for i, p in enumerate(order)}
     trio_ids = [1, 2, 3] if big_first else [3, 4, 5]
     pair_ids = [4, 5] if big_first else [1, 2]
-    roles = _roles(people, 100, RoleParams(mode="ours", ours_max_groups=1))[70]
+    roles = _roles(people, 100, RoleParams(mode="ours"))[70]
     assert roles[trio_ids[0]] == LEADER
     assert roles[trio_ids[1]] == roles[trio_ids[2]] == MEMBER
     assert roles[pair_ids[0]] == roles[pair_ids[1]] == NON_MEMBER

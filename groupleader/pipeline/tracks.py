@@ -310,8 +310,6 @@ def group_limit_note(roles: RoleParams, tracks: TracksParams) -> str | None:
     if roles.mode in ONE_GROUP_LOGICS:
         return (f"note: the {roles.mode} role logic reports at most one group per video (the paper's one guided "
                 f"group, 4.2); for every group in the file run without --roles (ours, --pedestrians)")
-    if roles.ours_max_groups == 1:
-        return "note: roles.ours_max_groups=1 reports at most one group per video; 0 names every group"
     return None
 
 

@@ -69,7 +69,8 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
     def __init__(self, *, params: RoleParams = RoleParams()):
         self.p = params
         self.latency = max(0, params.ours_latency)
-        self.forget = max(params.ours_forget, self.latency + 1)
+        # A person unseen for the scores' horizon is forgotten (kept while frames are pending).
+        self.forget = max(params.ours_history, self.latency + 1)
         self.tracks: dict[int, TrackEvidence] = {}
         self.pairs: dict[tuple[int, int], deque] = {}  # (i, j), i < j -> deque of 0/1 flags
         self.together: dict[tuple[int, int], float] = {}  # decayed count of linked frames
@@ -205,8 +206,6 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         group_of: dict[int, int] = {}
         group_leader: dict[int, int] = {}
         groups = self.groups()
-        if self.p.ours_max_groups > 0:
-            groups = groups[:self.p.ours_max_groups]
         gids = self._name_groups(groups, frame)
         order = self._role_order(gids, groups)
         rank = 0

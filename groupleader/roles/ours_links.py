@@ -47,7 +47,7 @@ class PairLinks:
             va, vb = a.velocity / scale, b.velocity / scale
         else:
             va, vb = a.velocity / a.height, b.velocity / b.height
-        tol = max(self.p.ours_velocity_abs, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
+        tol = max(self.p.ours_min_speed, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
         # In step: co-moving at one depth (a walker in another lane can match the pair's pace).
         in_step = np.hypot(*(va - vb)) <= tol and self._one_depth(a, b)
         if dist <= self.p.ours_near and in_step:

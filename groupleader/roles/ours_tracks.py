@@ -34,7 +34,7 @@ class TrackEvidence:
     it (the paper's Video 1 failure, 6.4: frames missed at the start do not delay the onset).
     ``censored``: the person was already walking when first seen (no onset can be measured).
     ``early_speed``: speed in heights/frame over the ``ours_speed_window`` frames after onset.
-    ``gesture``: summed motion share above ``ours_gesture_floor`` on frames the person stood still
+    ``gesture``: summed motion share on frames the person stood still
     and no other box overlapped it (paper 3.1: leaders "gesticulate the most", motion inside the
     box without displacement), decayed by ``1 - 1/ours_history`` per frame.
     """
@@ -112,18 +112,10 @@ class TrackEvidence:
         if moving:
             self.moving_frames += 1.0
         elif self.velocity is not None and not overlapped:
-            g = max(0.0, share - self.p.ours_gesture_floor)
-            self.gesture += g
-            self.buf[-1][7] = g
-
-    def replace_boxes(self, rows: list) -> None:
-        """Make ``rows`` (buffer rows, in frame order) the buffer: the boxes of a person handed
-        over at a crossing. Last sighting, height and velocity follow; the scores stay."""
-        self.buf.clear()
-        self.buf.extend(rows)
-        self._height = None
-        self.last_seen = int(self.buf[-1][0])
-        self._velocity(self.last_seen)
+            # Three-frame differencing already thresholds noise away (paper 4.1): every changed
+            # pixel of a still person's box counts (a waving forearm is 0.2-3 % of it).
+            self.gesture += share
+            self.buf[-1][7] = share
 
     def _rows(self, since: float) -> np.ndarray:
         rows = []

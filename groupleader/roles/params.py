@@ -10,14 +10,14 @@ from groupleader.core.params import CHOICES, _ranges, check_ranges
 
 _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 proximity:>=0 "
                  "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
-                 "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_forget:>=1 ours_velocity_frames:>=2 "
+                 "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
                  "ours_speed_window:>=1 ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
-                 "ours_velocity_abs:>=0 ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
+                 "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
-                 "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
-                 "ours_max_groups:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_final:>=0 ours_swap:>=0 ours_reclaim:>=0 ours_stale_link:>=0")
+                 "ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
+                 "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
+                 "ours_front_final:>=0 ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -70,10 +70,10 @@ class RoleParams:
     #: Hindsight: frame t is released once frame t + latency is seen, with roles decided on all
     #: evidence so far (paper 6.5: roles need "a while longer" of observation). 2 s at 25 fps.
     ours_latency: int = 50
-    #: Samples kept per person and horizon (frames) of the decayed scores: bounds memory.
+    #: Samples kept per person and horizon (frames) of the decayed scores: bounds memory. A person
+    #: unseen this many frames is forgotten (at least ``ours_latency`` + 1, so pending frames keep
+    #: their roles).
     ours_history: int = 150
-    #: A person unseen this many frames is forgotten (>= latency so pending frames keep roles).
-    ours_forget: int = 150
     #: Velocity = least-squares slope of the box centre over this many frames; HOG boxes jitter
     #: ~5 px, which a 12-frame fit brings under 0.6 px/frame (walking here: 1.6-2.6 px/frame).
     ours_velocity_frames: int = 12
@@ -97,8 +97,8 @@ class RoleParams:
     ours_social: float = 1.25
     #: ... and box heights within this ratio (people at other depths are not together).
     ours_height_ratio: float = 1.4
-    #: Co-moving: velocity difference at most max(abs, rel x mean speed), heights/frame.
-    ours_velocity_abs: float = 0.004
+    #: Co-moving: velocity difference at most max(``ours_min_speed``, this x mean speed),
+    #: heights/frame (below walking speed a velocity is HOG's jitter, so that is the floor).
     ours_velocity_rel: float = 0.6  # tuned: 0.35 splits the PETS file (7 fps, noisy velocities)
     #: Pair affinity = share of the last this-many common frames the two were near and co-moving.
     ours_cohesion_window: int = 75
@@ -115,19 +115,12 @@ class RoleParams:
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
     ours_front_share: float = 0.6
-    #: Gesticulation (paper 3.1): box motion share above this floor counts, while standing still.
-    #: Three-frame differencing already thresholds noise away; a waving forearm changes only
-    #: 0.2-3% of a person's box (synthetic scenes), so the floor is 0.
-    ours_gesture_floor: float = 0.0
     #: The top gesturer leads a still group with at least this much summed share (decayed), and
     #: this many times the second's.
     ours_gesture_min: float = 0.02
     ours_gesture_margin: float = 2.0
     #: Hysteresis: another candidate must win this many consecutive frames to take the lead.
     ours_leader_hold: int = 25
-    #: Groups formed and named (group id, members, a leader where the evidence supports one),
-    #: largest first; 0 = no limit (real scenes hold several groups at once).
-    ours_max_groups: int = 0
     #: Of those, the first this many carry leader/member in the ``roles`` column; the others'
     #: people are non-members there (the paper's one guided group per video, 4.2, and the role
     #: labels' rule R5) but keep their group id. Set it high to give every group its roles.
@@ -151,10 +144,7 @@ class RoleParams:
     ours_jump: float = 0.6
     #: A new (or jumped) track id continues a person unseen for at most this many frames whose
     #: predicted foot is within ``ours_stitch`` heights: one person split into two track ids.
-    #: 25 (1 s at 25 fps). With ``ours_swap`` on, 20 keeps a trailer from taking over the
-    #: person of a leader who left that spot 21 frames before, but 22 is a cliff (benchmarks/
-    #: README.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast"), so both stay
-    #: at the values the rest was measured with.
+    #: 25 (1 s at 25 fps).
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
     #: A track id seen on the frame before whose foot is within ``ours_same_foot`` heights of
@@ -178,24 +168,6 @@ class RoleParams:
     #: person who turns back keeps their height (ours: same section). 0: off.
     ours_turn_height: float = 1.25
     ours_turn_cos: float = -0.5
-    #: ... and, at one height, when a person lost within ``ours_stitch_gap`` frames is predicted
-    #: within this many heights of the box and walked the way the box now walks (cosine above
-    #: ``-ours_turn_cos``): two people crossing in one HOG box leave one track id, which the
-    #: tracker gives by position, not by person. The box is then that person's since she was
-    #: lost (boxes, unreleased frames and her front-most frames handed over). Ours: measured in
-    #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast";
-    #: 0.25-0.5 give the same tables (a lost walker there is predicted 0.15-0.16 heights off), and
-    #: above ``ours_stitch`` it cannot stitch. 0: off (default): it helps only with
-    #: ``ours_stitch_gap`` 18-20, next to a cliff at 22, and with the gap at 25 it is worse than
-    #: off (same section).
-    ours_swap: float = 0.0
-    #: A track id back from a gap (or new) whose box's foot lies within this many heights of
-    #: where a person seen on the frame before should be, while that person's own track id is
-    #: missing or its box lies further than this and twice as far, continues that person: at a
-    #: crossing the tracker gave her id to the other walker's box and her box to an id coming
-    #: back from a gap (ours: TUD-Stadtmitte's trailer and the passer-by 9, docs/notebook/2026-12-17-lab-notebook.md
-    #: "Role stability: every frame, one sequence at a time"). 0: off (default; see that section).
-    ours_reclaim: float = 0.0
     #: A pair's frames before both have a velocity are not link evidence (ours: strangers
     #: crossing near each other on a person's first frames were linked; docs/notebook/2026-12-17-lab-notebook.md
     #: "Role stability: evidence only once walking directions are known").
@@ -253,7 +225,7 @@ class RoleParams:
     #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
     #: one and nearer to where the person was last seen. A pair is judged only on frames where
     #: both are seen, so without it a stranger who walked beside one of a pair for a few
-    #: seconds stays in their group for as long as HOG misses that one (``ours_forget``, 150
+    #: seconds stays in their group for as long as HOG misses that one (``ours_history``, 150
     #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
     #: frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
     #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
