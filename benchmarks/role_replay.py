@@ -229,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--set", action="append", default=[], metavar="roles.FIELD=VALUE")
     rep.add_argument("--speeds", nargs="+", default=["all", "fast"])
     rep.add_argument("--copies", nargs="+", default=None)
+    rep.add_argument("--sequences", nargs="+", default=None)
     rep.add_argument("--check", action="store_true", help="compare detections.csv with the recorded run")
     rep.add_argument("--jobs", type=int, default=1)
     rep.add_argument("--json", type=Path)
@@ -276,13 +277,14 @@ def main(argv: list[str] | None = None) -> int:
         k, _, v = s.partition("=")
         sets[k] = v
     paths = sorted(p for p in args.rec.glob("*/*.pkl")
-                   if p.stem.rsplit("-", 1)[1] in args.speeds and (args.copies is None or p.parent.name in args.copies))
+                   if p.stem.rsplit("-", 1)[1] in args.speeds and (args.copies is None or p.parent.name in args.copies)
+                   and (args.sequences is None or p.stem.rsplit("-", 1)[0] in args.sequences))
     began = time.process_time()
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
             records = list(pool.map(_replay_job, [(str(p), sets, args.check, args.keep) for p in paths]))
     else:
-        records = [_replay_job((str(p), sets, args.check)) for p in paths]
+        records = [_replay_job((str(p), sets, args.check, args.keep)) for p in paths]
     if args.json:
         args.json.write_text(json.dumps(records, indent=1, default=float))
     if args.check:

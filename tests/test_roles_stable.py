@@ -92,8 +92,7 @@ def test_two_groups_get_two_persistent_ids_and_their_own_leaders():
     # A file of three on the left and a pair abreast on the right, 600 px apart, all walking.
     people = {**file_of_three(),
               4: person(1100, 440, moves=((5, 120, 1.8),)), 5: person(1100, 470, moves=((5, 120, 1.8),))}
-    params = RoleParams(mode="ours", ours_role_groups=2)
-    logic = OurRoles(params=params)
+    logic = OurRoles(params=RoleParams(mode="ours"))
     released = []
     for f, dets in frames_of(people, 120):
         released += logic.update(f, dets, None)
@@ -104,7 +103,11 @@ def test_two_groups_get_two_persistent_ids_and_their_own_leaders():
         gid = {int(t): int(g) for t, g in zip(dets.track_ids, dets.group_ids)}
         assert gid[1] == gid[2] == gid[3] >= 0 and gid[4] == gid[5] >= 0 and gid[1] != gid[4]
         seen.add((gid[1], gid[4]))
-        assert roles_on(released, f) == {1: LEADER, 2: MEMBER, 3: MEMBER, 4: MEMBER, 5: MEMBER}
+        # The trio carries the roles (the paper's one guided group); the pair's own roles are
+        # in group_roles (groups.csv), with nobody leading a pair abreast.
+        assert roles_on(released, f) == {1: LEADER, 2: MEMBER, 3: MEMBER, 4: NON_MEMBER, 5: NON_MEMBER}
+        assert {int(t): r for t, r in zip(dets.track_ids, dets.group_roles)} == {
+            1: "", 2: "", 3: "", 4: MEMBER, 5: MEMBER}
     assert len(seen) == 1  # the same two ids on every frame
 
 
@@ -180,8 +183,6 @@ def test_a_walker_whose_box_shrinks_stays_one_person():
     # the whole history long before they are 1.4 times smaller than the last dozen.
     boxes = {f: (100 + 1.5 * f, 440 - 0.6 * f, 200 - 0.75 * f) for f in range(1, 121)}
     assert len(set(persons_of_track_1(one_track(boxes)))) == 1
-    old = dataclasses.replace(OURS, ours_foot_identity=False)
-    assert len(set(persons_of_track_1(one_track(boxes), old))) > 1
 
 
 def crossing(other_height: float, back: bool = True):

@@ -17,8 +17,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   once a companion of that person who stayed nearer to where they were last seen is seen far
   from this one (``ours_stale_link``). Every group gets a persistent id
   (``Detections.group_ids``, kept by the majority of its members) and a leader where the
-  evidence supports one; the first ``ours_role_groups`` (the one together longest keeps the
-  place, ``ours_primary_margin``) carry leader/member in ``roles``; everyone else is a
+  evidence supports one; the first group (the one together longest keeps the
+  place, ``ours_primary_margin``) carries leader/member in ``roles``; everyone else is a
   non-member there (passers-by, distant people, static false positives that stand apart).
 * **Persons, not track ids**: a track id split in two continues one person's evidence
   (``ours_stitch``), and a track id that jumps onto another box starts a new one (``ours_jump``).
@@ -34,7 +34,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   candidate (or nobody) must win ``ours_leader_hold`` consecutive frames, and a leader who walks
   ahead out of range stays with the group he led for ``ours_cohesion_window`` frames. When the
   video ends, a group still without a leader takes the one person front-most, looking back,
-  on its people's common sightings of the last frames (``ours_front_final``): a group that
+  on its people's common sightings of the last frames (at least ``ours_min_common``): a group that
   formed in the last frames cannot gather ``ours_front_chances`` before the frames run out.
 
 Frame t is released when frame t + ``ours_latency`` has been seen, with the roles decided then;
@@ -77,11 +77,9 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         self.tally: dict[tuple[int, int], int] = {}  # linked frames, not decayed
         self.last_link: dict[tuple[int, int], int] = {}  # last frame the pair was linked
         self.near: dict[tuple[int, int], int] = {}  # frames within ours_near of each other
-        self._primary: int | None = None  # the group id carrying the roles (ours_role_groups = 1)
         self.roles: dict[int, str] = {}
         self.leaders: list[int] = []
         self.cameramen: set[int] = set()
-        self._challenge: dict[int, tuple[int, int]] = {}  # leader -> (challenger, consecutive wins)
         self._basis: dict[int, str] = {}  # leader -> the rule that made them leader
         self._basis_now = ""
         self._pending: deque[tuple[int, Detections, np.ndarray]] = deque()
@@ -114,7 +112,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
 
     def flush(self) -> list[tuple[int, Detections]]:
         """Release every held frame with the roles decided on all evidence seen."""
-        if self._pending and self.p.ours_front_final > 0:
+        if self._pending:
             self._final_leaders()
         out = [self._release(*item) for item in self._pending]
         self._pending.clear()
@@ -177,7 +175,6 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         for t in gone:
             del self.tracks[t]
             self.roles.pop(t, None)
-            self._challenge.pop(t, None)
             self._basis.pop(t, None)
         if gone:
             dead_people = set(gone)
@@ -207,9 +204,8 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         group_leader: dict[int, int] = {}
         groups = self.groups()
         gids = self._name_groups(groups, frame)
-        order = self._role_order(gids, groups)
         rank = 0
-        for gid, group in [(gids[k], groups[k]) for k in order]:
+        for gid, group in zip(gids, groups):
             cams = self._cameramen(group)
             core = [t for t in group if t not in cams]
             cameramen |= cams
@@ -222,19 +218,20 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
             if leader is not None:
                 group_leader[gid] = leader
             # The paper's model (4.2) and the labels (PROTOCOL R5) have one guided group per
-            # video: the first ``ours_role_groups`` groups carry leader/member in ``roles``.
-            if rank < self.p.ours_role_groups:
+            # video: the first group carries leader/member in ``roles``; every group's own roles
+            # are in ``group_roles`` (groups.csv).
+            if rank == 0:
                 for t in core:
                     roles[t] = MEMBER
                 if leader is not None:
                     roles[leader] = LEADER
                     leaders.append(leader)
             rank += 1
-        if not group_leader and self.p.ours_role_groups > 0 and not (self.p.ours_lone_needs_no_group and rank):
+        if not group_leader and not rank:
             # Hard case (4.2): "the leader is the only person not occluded and the one
             # successfully identified"; a lone gesturer leads until the group shows up. Once a
             # group has formed (``rank``), its leader is among its people or nobody: someone
-            # standing apart is not leading it (``ours_lone_needs_no_group``).
+            # standing apart is not leading it.
             lone = self._gesturer([ev for t, ev in self.tracks.items() if t not in group_of])
             if lone is not None:
                 roles[lone] = LEADER

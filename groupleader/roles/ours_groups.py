@@ -28,7 +28,7 @@ Roles: in each group the leader is the one in front along the group's walking di
 more members in view (the front rule of ``--roles ours``); nobody qualifies (a pair abreast):
 no leader. The group together longest (summed linked seconds over its pairs) carries
 leader/member in ``roles``; everyone else is a non-member there and keeps their group id and
-in-group role (as ``--roles ours`` does with ``ours_role_groups`` = 1).
+in-group role (as ``--roles ours`` does).
 """
 
 from __future__ import annotations

@@ -24,12 +24,12 @@ class PersonIdentity:
 
         ``own``: the box's track id already carries this person, for ``carried`` frames. Seen
         on the frame before with the foot where it should be, and carried ``ours_min_common``
-        frames, it keeps the person whatever its height (``ours_foot_identity``)."""
+        frames, it keeps the person whatever its height."""
         h = float(box[3])
         foot = np.array([box[0] + box[2] / 2, box[1] + box[3]], float)
         expect = ev.foot + (ev.velocity * (frame - ev.last_seen) if ev.velocity is not None else 0.0)
         gap = float(np.hypot(*(foot - expect))) / max(ev.height, 1.0)
-        if (own and self.p.ours_foot_identity and frame - ev.last_seen <= 1 and gap <= self.p.ours_same_foot
+        if (own and frame - ev.last_seen <= 1 and gap <= self.p.ours_same_foot
                 and carried >= self.p.ours_min_common):
             # On a ground plane the foot's image row fixes the depth: the same foot under another
             # height is HOG sizing one body differently (a partial body found at another pyramid

@@ -1,8 +1,8 @@
 """The leader of a group (``--roles ours``): initiator, else front-most, else top gesturer, with
-hysteresis (``ours_leader_hold``), and a last look back when the video ends (``ours_front_final``).
+and a last look back when the video ends.
 
 A part of :class:`groupleader.roles.ours.OurRoles`, which holds the state (``tracks``,
-``group_of``, ``group_leader``, ``_challenge``, ``_basis``).
+``group_of``, ``group_leader``, ``_basis``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ class LeaderChoice:
     def _final_leaders(self) -> None:
         """At the end of the video, each group with nobody leading takes the leader its last
         frames show in hindsight (:meth:`_front_in_hindsight`), if they show one: no more frames
-        will come to complete the ``ours_front_chances`` a running decision waits for."""
+        will come to complete the judged frames a running decision waits for."""
         cores: dict[int, list[int]] = {}
         for t, gid in self.group_of.items():
             cores.setdefault(gid, []).append(t)
@@ -37,7 +37,8 @@ class LeaderChoice:
     def _front_in_hindsight(self, core: list[int]) -> int | None:
         """The one person front-most (by ``ours_front_margin``, in the group's walking direction
         now) on at least ``ours_front_share`` of the last ``ours_cohesion_window`` frames on
-        which all of ``core`` were seen, at least ``ours_front_final`` of them, with nobody else
+        which all of ``core`` were seen, at least ``ours_min_common`` of them (the common frames a
+        pair link needs), with nobody else
         front-most on any; else None. The running front rule only counts frames on which the
         group already existed and everyone's velocity was known; looking back, every common
         sighting of the window counts."""
@@ -48,7 +49,7 @@ class LeaderChoice:
         since = (self._last_frame or 0) - self.p.ours_cohesion_window
         feet = [{int(r[0]): np.array((r[3], r[4])) for r in ev.buf if r[0] > since} for ev in evs]
         common = sorted(set.intersection(*(set(f) for f in feet)))
-        if len(common) < max(1, self.p.ours_front_final):
+        if len(common) < max(1, self.p.ours_min_common):
             return None
         scale = float(statistics.median([ev.height for ev in evs]))  # one scale, as in _score_front
         wins: dict[int, int] = {}
@@ -96,23 +97,19 @@ class LeaderChoice:
     def _candidate_basis(self, core: list[int], incumbent: int | None = None) -> tuple[int | None, str]:
         """The leader the evidence points to now (initiator, front-most, top gesturer) or None.
 
-        Front-most needs ``ours_front_chances`` judged frames; a front-most incumbent stays the
-        candidate while their share is at least ``ours_front_keep`` and nobody else reaches
-        ``ours_front_share`` (hysteresis: a share wobbling about one threshold does not flip)."""
+        Front-most needs ``ours_min_common`` judged frames (as a pair link needs common frames)
+        and a share of at least ``ours_front_share`` of them; the hysteresis is the leader's own
+        (:meth:`_sticky`)."""
         evs = [self.tracks[t] for t in core]
         walked = [ev for ev in evs if ev.onset is not None]
         if 2 * len(walked) >= len(evs):
             known = sorted((ev.onset, ev.tid) for ev in walked if not ev.censored)
             if len(known) >= 2 and known[1][0] - known[0][0] >= self.p.ours_onset_tie:
                 return known[0][1], "initiator"
-            need = max(self.p.ours_min_common, self.p.ours_front_chances)
             fronts = sorted(((ev.front_wins / ev.front_chances, ev.tid) for ev in evs
-                             if ev.front_chances >= need), reverse=True)
+                             if ev.front_chances >= self.p.ours_min_common), reverse=True)
             if fronts and fronts[0][0] >= self.p.ours_front_share:
                 return fronts[0][1], "front"
-            share = dict((t, v) for v, t in fronts)
-            if incumbent is not None and share.get(incumbent, 0.0) >= self.p.ours_front_keep:
-                return incumbent, "front"
         return self._gesturer(evs), "gesture"
 
     def _gesturer(self, evs: list[TrackEvidence]) -> int | None:
@@ -126,32 +123,17 @@ class LeaderChoice:
         return None
 
     def _sticky(self, gid: int, candidate: int | None, core: list[int]) -> int | None:
-        """Hysteresis: the incumbent keeps the lead until another answer (a challenger, or
-        nobody) has won ``ours_leader_hold`` consecutive decisions; one box, one frame or one
-        wobbling share cannot flip it. An initiator (4.2: the leader "initiates the movement")
-        is not dropped for nobody."""
+        """The candidate leads, except that an initiator (4.2: the leader "initiates the
+        movement") is not dropped for nobody. The evidence behind a candidate is itself
+        accumulated over time (onsets, decayed front-most shares), so no further hysteresis."""
         incumbent = self._incumbent(gid, core)
         if incumbent is not None and self._basis.get(incumbent) == "gesture" and self.tracks[incumbent].onset is not None:
             incumbent = None  # the "gesture" was the first steps of a walk: no claim left
-        if incumbent is None:
-            self._challenge.pop(gid, None)
-            if candidate is not None:
-                self._basis[candidate] = self._basis_now
-            return candidate
-        if candidate == incumbent:
-            self._challenge.pop(gid, None)
+        if incumbent is not None and candidate is None and self._basis.get(incumbent) == "initiator":
             return incumbent
-        if candidate is None and self._basis.get(incumbent) == "initiator":
-            return incumbent
-        who, wins = self._challenge.get(gid, (candidate, 0))
-        wins = wins + 1 if who == candidate else 1
-        if wins >= self.p.ours_leader_hold:
-            self._challenge.pop(gid, None)
-            if candidate is not None:
-                self._basis[candidate] = self._basis_now
-            return candidate
-        self._challenge[gid] = (candidate, wins)
-        return incumbent
+        if candidate is not None and candidate != incumbent:
+            self._basis[candidate] = self._basis_now
+        return candidate
 
 
 def unit_mean(vs: list[np.ndarray], present: int) -> np.ndarray | None:

@@ -1,9 +1,8 @@
 """Pair evidence and links (``--roles ours``): whether two people are together now.
 
 A pair is linked on a frame when near and co-moving at one depth (``ours_near``,
-``ours_velocity_rel``, ``ours_one_depth``); its affinity is the share of its last
-``ours_cohesion_window`` common frames linked, with hysteresis (``ours_affinity``,
-``ours_affinity_off``). A part of :class:`groupleader.roles.ours.OurRoles`, which holds the
+``ours_velocity_rel``, depths by heights and image speeds); its affinity is the share of its last
+``ours_cohesion_window`` common frames linked; linked at ``ours_affinity``. A part of :class:`groupleader.roles.ours.OurRoles`, which holds the
 pair state (``pairs``, ``linked``, ``tally``, ``near``).
 """
 
@@ -27,8 +26,8 @@ class PairLinks:
 
     def _linked_now(self, a: TrackEvidence, b: TrackEvidence, dist: float) -> int | None:
         """1 when the two, ``dist`` apart (:meth:`_gap`), are near and co-moving on this frame (both
-        were just added); None when the frame is no evidence: a velocity still unknown
-        (``ours_wait_velocity``), both standing with ``ours_standing_links`` off, or a linked pair
+        were just added); None when the frame is no evidence: a velocity still unknown, both
+        standing with ``ours_standing_links`` off, or a linked pair
         walking in step further apart than ``ours_near`` (up to ``ours_keep_apart``)."""
         key = (min(a.tid, b.tid), max(a.tid, b.tid))
         keep = self.p.ours_keep_apart if key in self.linked else 0.0
@@ -37,16 +36,14 @@ class PairLinks:
         if a.velocity is None or b.velocity is None:
             # Two strangers crossing are near for a few frames before either has a velocity;
             # counting those frames as links made them a group for the next window.
-            if self.p.ours_wait_velocity or not self.p.ours_standing_links:
-                return None
-            return int(dist <= self.p.ours_near)
+            return None
         if not a.moving() and not b.moving():
             return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
-        if self.p.ours_one_depth:  # one scale for the pair, as in the gap: one depth, one image velocity
-            scale = 0.5 * (a.height + b.height)
-            va, vb = a.velocity / scale, b.velocity / scale
-        else:
-            va, vb = a.velocity / a.height, b.velocity / b.height
+        # One scale for the pair, as in the gap: one depth, one image velocity (at one pace the
+        # image speed grows as 1/depth, so each walker's own height would compare a nearer one's
+        # speed in his heights with the far pair's in theirs).
+        scale = 0.5 * (a.height + b.height)
+        va, vb = a.velocity / scale, b.velocity / scale
         tol = max(self.p.ours_min_speed, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
         # In step: co-moving at one depth (a walker in another lane can match the pair's pace).
         in_step = np.hypot(*(va - vb)) <= tol and self._one_depth(a, b)
@@ -58,12 +55,12 @@ class PairLinks:
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
 
     def _one_depth(self, a: TrackEvidence, b: TrackEvidence) -> bool:
-        """False when ``ours_one_depth`` and two walkers are at depths more than
+        """False when two walkers are at depths more than
         ``ours_height_ratio`` apart by the geometric mean of two estimates of their depth ratio:
         the box heights (one stature: height ~ 1/depth) and the image speeds (one walking pace:
         image speed ~ 1/depth, motion parallax). The speeds come from the box centres alone, so
         they still tell depths apart when HOG sizes one box wrongly (a box on two people)."""
-        if not self.p.ours_one_depth or not (a.moving() and b.moving()):
+        if not (a.moving() and b.moving()):
             return True
         speeds = float(np.hypot(*a.velocity)) / max(float(np.hypot(*b.velocity)), 1e-9)
         ratio = float(np.sqrt(a.height / b.height * speeds))
@@ -108,13 +105,5 @@ class PairLinks:
         return sum(self.tally.get((a, b), 0.0) for i, a in enumerate(group) for b in group[i + 1:])
 
     def _update_links(self) -> None:
-        """Hysteresis on pair links: a pair links at affinity >= ``ours_affinity`` and unlinks
-        only below ``ours_affinity_off``, so an affinity near the threshold does not make the
-        group (and everyone's role) flicker."""
-        for key in self.pairs:
-            a = self.affinity(*key)
-            if key in self.linked:
-                if a < self.p.ours_affinity_off:
-                    self.linked.discard(key)
-            elif a >= self.p.ours_affinity:
-                self.linked.add(key)
+        """The pairs linked now: affinity at least ``ours_affinity``."""
+        self.linked = {key for key in self.pairs if self.affinity(*key) >= self.p.ours_affinity}

@@ -15,9 +15,9 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_speed_window:>=1 ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
-                 "ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
+                 "ours_gesture_min:>=0 ours_gesture_margin:>=0 "
                  "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_final:>=0 ours_stale_link:>=0")
+                 "ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -119,25 +119,9 @@ class RoleParams:
     #: this many times the second's.
     ours_gesture_min: float = 0.02
     ours_gesture_margin: float = 2.0
-    #: Hysteresis: another candidate must win this many consecutive frames to take the lead.
-    ours_leader_hold: int = 25
-    #: Of those, the first this many carry leader/member in the ``roles`` column; the others'
-    #: people are non-members there (the paper's one guided group per video, 4.2, and the role
-    #: labels' rule R5) but keep their group id. Set it high to give every group its roles.
-    ours_role_groups: int = 1
-    #: Pair links with hysteresis (ours): a link forms at ``ours_affinity`` and breaks only below
-    #: this, so an affinity hovering at the threshold does not make groups flicker.
-    ours_affinity_off: float = 0.25
     #: Two clusters of people merge into one group when at least this share of their pairs
     #: seen together are linked (average linkage; 0 would chain them by any single link).
     ours_group_linkage: float = 0.5
-    #: The group carrying the roles keeps them until another has been together this many
-    #: times as many frames per pair.
-    ours_primary_margin: float = 2.0
-    #: Front-most leader (R3) needs this many judged frames (1 s at 25 fps) ...
-    ours_front_chances: int = 25
-    #: ... and, once leader, keeps the candidacy while front-most on this share of them.
-    ours_front_keep: float = 0.45
     #: Identity (ours): a track id keeps its person while its box's foot stays within this many
     #: heights of where that person should be (last foot + velocity x frames since); a bigger
     #: jump is the greedy matcher taking another person's box.
@@ -158,8 +142,6 @@ class RoleParams:
     #: first height mismatch is what undoes a wrong one. This replaces ``ours_recent_boxes`` (the
     #: median of the last 12 heights), which bought nothing once it was in (same note).
     ours_same_foot: float = 0.1
-    #: Off: every box is held to the person's median height (the behaviour before).
-    ours_foot_identity: bool = True
     #: A track id whose box would continue its person starts a new one when the box height
     #: differs from the person's median by more than this factor and the person's velocity over
     #: the last ``ours_velocity_frames`` frames points back against the one over the frames
@@ -168,10 +150,6 @@ class RoleParams:
     #: person who turns back keeps their height (ours: same section). 0: off.
     ours_turn_height: float = 1.25
     ours_turn_cos: float = -0.5
-    #: A pair's frames before both have a velocity are not link evidence (ours: strangers
-    #: crossing near each other on a person's first frames were linked; docs/notebook/2026-12-17-lab-notebook.md
-    #: "Role stability: evidence only once walking directions are known").
-    ours_wait_velocity: bool = True
     #: Front-most is judged only on frames where at least this share of the group is in view
     #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
     #: by the detector says nothing about who leads; counting those frames made the second of
@@ -194,33 +172,6 @@ class RoleParams:
     #: few near frames are outweighed by the in-step frames further apart (ours: measured in
     #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: a file that stretches").
     ours_keep_apart: float = 2.0
-    #: Walking together means one depth (ours: a walker in the near lane of TUD-Campus was linked
-    #: to the far-lane pair; docs/notebook/2026-12-17-lab-notebook.md "Role stability: walkers in another lane").
-    #: True: co-moving compares the image velocities at the pair's mean height, the scale of
-    #: their gap, not each at its own (at one pace the image speed grows as 1/depth, so a nearer
-    #: walker has the far pair's speed in his own heights per frame, not in theirs); and two
-    #: walkers whose depth ratio, the geometric mean of their box-height ratio and image-speed
-    #: ratio (motion parallax), exceeds ``ours_height_ratio`` are not co-moving.
-    ours_one_depth: bool = True
-    #: When the video ends (the frames still held are released), a group with nobody leading
-    #: takes as leader the one person front-most (by ``ours_front_margin``) on at least
-    #: ``ours_front_share`` of the last ``ours_cohesion_window`` frames on which all its people
-    #: were seen, at least this many such frames, with nobody else front-most on any. A group
-    #: that forms in the last frames of a clip cannot gather the ``ours_front_chances`` a
-    #: running decision waits for, and the running rule counts only frames on which the group
-    #: already existed. 8 = ``ours_min_common``, the common frames a pair link needs (ours: on
-    #: TUD-Campus HOG finds the leader on under half of the frames and the group forms in the
-    #: clip's last 4-9 frames, with 12-22 common sightings in which he walks ahead; 4-12 give
-    #: the same tables; docs/notebook/2026-12-17-lab-notebook.md "Role stability: TUD-Campus under a resize").
-    #: 0: off.
-    ours_front_final: int = 8
-    #: A lone gesturer (the hard case of 4.2: only the leader detected) leads only while no
-    #: group has formed. Once a group of two or more carries the roles, someone standing apart
-    #: from it cannot be its leader, even while it has none yet (ours: TUD-Stadtmitte at every
-    #: second frame named the man standing at the shop window leader of the walking couple's
-    #: frames; docs/notebook/2026-12-17-lab-notebook.md "Role stability: every second frame"). False: the lone
-    #: gesturer leads whenever no group has a leader.
-    ours_lone_needs_no_group: bool = True
     #: A link to a person unseen for more than this many frames stops joining groups once
     #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
     #: one and nearer to where the person was last seen. A pair is judged only on frames where
