@@ -190,23 +190,6 @@ def test_strangers_crossing_before_their_velocities_are_known_are_not_linked():
     quick = RoleParams(mode="ours", ours_latency=0)
     waited = roles_on(run(people, 40, params=quick), 10)
     assert waited[1] == waited[2] == NON_MEMBER
-    counted = roles_on(run(people, 40, params=dataclasses.replace(quick, ours_wait_velocity=False)), 10)
-    assert counted[1] == counted[2] == MEMBER
-
-
-def test_walking_ahead_of_a_trailer_after_the_partner_left_does_not_make_a_leader():
-    # A pair abreast (no leader) with one person 0.6 heights behind; on frame 60 one of the pair
-    # leaves the view. The other then walks in front of the trailer, but with only 2 of the 3 in
-    # view that is not judged, so he does not become the leader of the frames when the pair
-    # still walked abreast (a short clip: every frame is decided at its end).
-    walk = ((1, 220, 2.0),)
-    people = {1: person(400, 440, moves=walk), 2: person(400, 470, moves=walk), 3: person(280, 455, moves=walk)}
-    absent = {(f, 1) for f in range(60, 221)}
-    late = RoleParams(mode="ours", ours_latency=250)
-    quorum = roles_on(run(people, 220, absent=absent, params=late), 40)
-    assert quorum[2] == MEMBER and quorum[3] == MEMBER
-    anyone = roles_on(run(people, 220, absent=absent, params=dataclasses.replace(late, ours_front_quorum=0.0)), 40)
-    assert anyone[2] == LEADER
 
 
 def groups_on(released, frame: int) -> dict[int, int]:
@@ -234,24 +217,10 @@ def test_walking_together_links_whatever_standing_links_says():
         assert g[1] == g[2] >= 0
 
 
-def test_a_linked_pair_in_step_stays_linked_as_the_file_stretches():
-    # Two walkers start 60 px (0.3 heights) apart, the front one at 3 px a frame and the one
-    # behind at 2 (in step: their velocities differ by 1 px a frame, under 0.6 of their mean
-    # speed), so the gap passes ours_near (0.9 heights) on frame 130 and reaches 1.7 heights
-    # by frame 290. Kept within 2 heights, the stretching frames are no evidence against the
-    # link; counted against it (keep 0), the pair parts once its 75-frame window holds only them.
-    people = {1: person(160, moves=((10, 300, 3.0),)), 2: person(100, moves=((10, 300, 2.0),))}
-    kept = groups_on(run(people, 300, params=RoleParams(mode="ours", ours_keep_apart=2.0)), 250)
-    assert kept[1] == kept[2] >= 0
-    parted = groups_on(run(people, 300, params=RoleParams(mode="ours", ours_keep_apart=0.0)), 250)
-    assert parted == {1: -1, 2: -1}
-
-
 def test_strangers_in_step_further_apart_than_near_are_never_linked():
-    # Walking in step 300 px (1.5 heights) apart from the start: never near, so never linked,
-    # and keeping links apart only holds links that formed.
+    # Walking in step 300 px (1.5 heights) apart from the start: never near, so never linked.
     people = {1: person(400, moves=((10, 200, 2.0),)), 2: person(100, moves=((10, 200, 2.0),))}
-    got = groups_on(run(people, 200, params=RoleParams(mode="ours", ours_keep_apart=2.0)), 150)
+    got = groups_on(run(people, 200), 150)
     assert got == {1: -1, 2: -1}
 
 
@@ -263,9 +232,7 @@ def test_walker_in_a_nearer_lane_is_not_linked_to_the_far_pair():
     walk = ((1, 150, 4.0),)
     people = {1: person(300, 370, moves=walk, height=160), 2: person(360, 378, moves=walk, height=160),
               3: person(60, 440, moves=((1, 150, 6.8),), height=208)}
-    own_scale = roles_on(run(people, 150, params=RoleParams(mode="ours", ours_one_depth=False)), 110)
-    assert own_scale[3] in (LEADER, MEMBER) and own_scale[1] in (LEADER, MEMBER)
-    released = run(people, 150, params=RoleParams(mode="ours", ours_one_depth=True))
+    released = run(people, 150, params=RoleParams(mode="ours"))
     one_depth, groups = roles_on(released, 110), groups_on(released, 110)
     assert one_depth[3] == NON_MEMBER and groups[3] == -1
     assert {one_depth[1], one_depth[2]} == {LEADER, MEMBER}  # 2 walks 60 px (0.375 heights) ahead
@@ -278,9 +245,8 @@ def test_pair_with_one_box_sized_too_big_is_still_linked():
     # (geometric mean of 1.3 and 1.0, 1.14) passes and they stay a group.
     walk = ((1, 150, 4.0),)
     people = {1: person(300, 360, moves=walk, height=150), 2: person(380, 380, moves=walk, height=195)}
-    for params in (RoleParams(mode="ours", ours_one_depth=False), RoleParams(mode="ours", ours_one_depth=True)):
-        g = groups_on(run(people, 150, params=params), 110)
-        assert g[1] == g[2] >= 0
+    g = groups_on(run(people, 150, params=RoleParams(mode="ours")), 110)
+    assert g[1] == g[2] >= 0
 
 
 def test_one_depth_is_the_geometric_mean_of_height_and_image_speed_ratios():
@@ -295,9 +261,30 @@ def test_one_depth_is_the_geometric_mean_of_height_and_image_speed_ratios():
         return ev
 
     for ratio, same in ((1.4, False), (1.5, True)):
-        p = RoleParams(mode="ours", ours_one_depth=True, ours_height_ratio=ratio)
+        p = RoleParams(mode="ours", ours_height_ratio=ratio)
         logic = OurRoles(params=p)
         assert logic._one_depth(walker(1, 208, 6.8, p), walker(2, 160, 4.0, p)) is same
         assert logic._one_depth(walker(2, 160, 4.0, p), walker(1, 208, 6.8, p)) is same
-    off = RoleParams(mode="ours", ours_one_depth=False)
-    assert OurRoles(params=off)._one_depth(walker(1, 208, 6.8, off), walker(2, 160, 4.0, off)) is True
+
+
+REMOVED_OURS_FIELDS = ("ours_forget", "ours_velocity_abs", "ours_gesture_floor", "ours_max_groups", "ours_swap",
+                       "ours_reclaim", "ours_role_groups", "ours_front_final", "ours_foot_identity",
+                       "ours_front_chances", "ours_front_keep", "ours_affinity_off", "ours_primary_margin",
+                       "ours_leader_hold", "ours_wait_velocity", "ours_one_depth", "ours_lone_needs_no_group",
+                       "ours_social", "ours_front_quorum", "ours_keep_apart", "ours_stale_link",
+                       "ours_cam_trail_lag")
+
+
+def test_removed_ours_fields_are_unknown_parameters():
+    # Fields removed for buying nothing on the perturbation suite's report split: --set with
+    # one stops with the one-line unknown-parameter error (exit 2), before any input is read.
+    from click.testing import CliRunner
+
+    from groupleader.cli.main import cli
+
+    assert not {f.name for f in dataclasses.fields(RoleParams)} & set(REMOVED_OURS_FIELDS)
+    assert len([f for f in dataclasses.fields(RoleParams) if f.name.startswith("ours_")]) <= 27
+    for name in ("ours_stale_link", "ours_swap", "ours_leader_hold"):
+        res = CliRunner().invoke(cli, ["analyze", "missing.mp4", "--set", f"roles.{name}=1"])
+        assert res.exit_code == 2, res.output
+        assert f"unknown parameter 'roles.{name}'" in res.output and "Traceback" not in res.output

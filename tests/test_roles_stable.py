@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 from test_roles_ours import frames_of, person, roles_on
 
 from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, Detections
@@ -217,16 +216,27 @@ def late_guide(lead_px: float):
 
 
 def test_a_guide_found_late_leads_at_the_end_of_the_clip():
-    # 0.6 heights ahead on all 25 frames both are seen (96-120), but the pair links on about
-    # frame 110: fewer judged frames than ours_front_chances (25) before the clip ends.
+    # 0.6 heights ahead on all 25 frames both are seen (96-120); the pair links on about frame
+    # 110, and the clip ends before the frames of the running decision would all be judged.
     released = replay(late_guide(120.0))
     for f in (100, 110, 120):
         assert roles_on(released, f) == {1: LEADER, 2: MEMBER}
-    off = replay(late_guide(120.0), dataclasses.replace(OURS, ours_front_final=0))
-    assert roles_on(off, 110) == {1: MEMBER, 2: MEMBER}
-    # 25 common sightings are enough for 25 and too few for 26.
-    assert roles_on(replay(late_guide(120.0), dataclasses.replace(OURS, ours_front_final=25)), 110)[1] == LEADER
-    assert roles_on(replay(late_guide(120.0), dataclasses.replace(OURS, ours_front_final=26)), 110)[1] == MEMBER
+
+
+def test_the_look_back_needs_min_common_common_sightings():
+    # Seen together on the last 25 frames only: enough for a look back that asks 25 common
+    # sightings, not for one that asks 26 (ours_min_common also gates the pair's link, so the
+    # pair is linked with the default and judged by the look back with the value given here).
+    logic = OurRoles(params=OURS)
+    for f, dets in late_guide(120.0):
+        logic.update(f, dets, None)
+    core = sorted(logic.group_of)
+    assert len(core) == 2
+    assert logic._front_in_hindsight(core) == logic._person_of[1]  # the guide
+    logic.p = dataclasses.replace(OURS, ours_min_common=26)
+    assert logic._front_in_hindsight(core) is None
+    logic.p = dataclasses.replace(OURS, ours_min_common=25)
+    assert logic._front_in_hindsight(core) == logic._person_of[1]
 
 
 def test_a_lead_on_only_some_frames_names_nobody_at_the_end():
@@ -244,18 +254,28 @@ def test_two_people_each_ahead_on_some_frames_name_nobody_at_the_end():
     # With the share asked for lowered to 0.1, only "nobody else front-most" stops a leader.
     people = {1: person(360, 440, moves=((5, 120, 8.0),)), 2: person(300, 440, moves=((5, 95, 8.0), (96, 120, 13.0)))}
     frames = frames_of(people, 120, absent={(f, 1) for f in range(1, 96)})
-    low = dataclasses.replace(OURS, ours_front_share=0.1)
-    assert roles_on(replay(frames, low), 110) == {1: MEMBER, 2: MEMBER}
+    # (The look back itself, asked at the clip's end: with the share this low the running rule
+    # would name whoever was ahead on the last judged frames.)
+    def look_back(frames):
+        logic = OurRoles(params=OURS)
+        for f, dets in frames:
+            logic.update(f, dets, None)
+        logic.p = dataclasses.replace(OURS, ours_front_share=0.1)
+        core = sorted(logic.group_of)
+        assert len(core) == 2
+        return logic, logic._front_in_hindsight(core)
+
+    assert look_back(frames)[1] is None
     # The same share with one person front-most on some frames only: he leads.
-    assert roles_on(replay(late_guide(50.0), low), 110) == {1: LEADER, 2: MEMBER}
+    logic, leader = look_back(late_guide(50.0))
+    assert leader == logic._person_of[1]
 
 
 def test_the_end_of_clip_rule_leaves_a_named_leader_alone():
-    # The file of three has its leader long before the end: the rule changes nothing.
-    frames = frames_of(file_of_three(), 120)
-    on, off = replay(frames), replay(frames, dataclasses.replace(OURS, ours_front_final=0.0))
+    # The file of three has its leader long before the end: the look back changes nothing.
+    released = replay(frames_of(file_of_three(), 120))
     for f in (60, 100, 120):
-        assert roles_on(on, f) == roles_on(off, f) == {1: LEADER, 2: MEMBER, 3: MEMBER}
+        assert roles_on(released, f) == {1: LEADER, 2: MEMBER, 3: MEMBER}
 
 
 def pair_abreast_and_a_still_gesturer():
@@ -271,13 +291,6 @@ def test_a_still_man_apart_does_not_lead_a_walking_group_without_a_leader():
     released = replay(frames_of(pair_abreast_and_a_still_gesturer(), 120))
     for f in (30, 60, 90, 120):
         assert roles_on(released, f) == {1: MEMBER, 2: MEMBER, 3: NON_MEMBER}
-
-
-def test_without_the_gate_the_still_man_is_named_leader():
-    # The scenario does reach the lone-gesturer rule: with the gate off he leads.
-    params = dataclasses.replace(OURS, ours_lone_needs_no_group=False)
-    released = replay(frames_of(pair_abreast_and_a_still_gesturer(), 120), params)
-    assert roles_on(released, 60) == {1: MEMBER, 2: MEMBER, 3: LEADER}
 
 
 def test_a_lone_gesturer_still_leads_while_no_group_has_formed():
@@ -301,49 +314,13 @@ def guide_seen_22_frames():
 def test_the_short_guide_is_named_with_windows_of_half_the_frames():
     # The cause of the failure below: every evidence window counts frames. Halved (the windows'
     # seconds at the halved rate), the same boxes name her.
-    half = dataclasses.replace(OURS, ours_velocity_frames=6, ours_min_common=4, ours_front_chances=12)
+    half = dataclasses.replace(OURS, ours_velocity_frames=6, ours_min_common=4)
     released = replay(guide_seen_22_frames(), half)
     assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
 
 
-@pytest.mark.xfail(strict=True, reason="evidence windows count frames: a velocity over 12 frames, 8 common "
-                   "frames to link, 25 judged frames to be front-most; a guide in view for 22 frames is "
-                   "never named (TUD-Stadtmitte at every second frame). Windows in seconds break "
-                   "PETS09-S3-MF1 at 7 fps (docs/notebook/2026-12-17-lab-notebook.md 'Role stability: every second frame').")
 def test_a_guide_in_view_for_22_frames_is_named_leader():
+    # Front-most needs ours_min_common (8) judged frames, as a pair link needs common frames (it
+    # needed 25, 1 s at 25 fps, and TUD-Stadtmitte at every second frame never named him).
     released = replay(guide_seen_22_frames())
     assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
-
-
-def _file_that_parts():
-    """A guide (1), her follower (2) 0.6 heights behind, and a stranger (3) 0.6 heights behind
-    him, all walking right from frame 5; the follower is lost from frame 61 (HOG misses him);
-    from frame 62 the stranger turns back, so he is more than ``ours_keep_apart`` (2 heights)
-    from the guide from frame 95 on, while she walks on along the follower's path."""
-    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
-              3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
-    return frames_of(people, 200, absent={(f, 2) for f in range(61, 201)})
-
-
-def test_a_stranger_who_walked_off_leaves_the_group_of_a_lost_follower():
-    # The stranger was linked to the follower only (the guide is 1.2 heights from him, never
-    # near); with the follower unseen, that link is the one the guide's presence contradicts.
-    released = replay(_file_that_parts())
-    assert roles_on(released, 30)[3] == MEMBER  # the three walk as one group before the loss
-    for f in (130, 170):
-        roles = roles_on(released, f)
-        assert roles[3] == NON_MEMBER and roles[1] in (LEADER, MEMBER)
-
-
-def test_without_the_check_the_stranger_stays_a_member_while_the_follower_is_unseen():
-    released = replay(_file_that_parts(), dataclasses.replace(OURS, ours_stale_link=0))
-    assert roles_on(released, 170)[3] != NON_MEMBER
-
-
-def test_a_pair_whose_partner_is_lost_keeps_its_group():
-    # Nobody seen contradicts the link of a pair: the guide stays in her group of two.
-    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),))}
-    frames = frames_of(people, 200, absent={(f, 2) for f in range(61, 201)})
-    on, off = replay(frames), replay(frames, dataclasses.replace(OURS, ours_stale_link=0))
-    for f in (100, 150):
-        assert roles_on(on, f) == roles_on(off, f)

@@ -7,35 +7,33 @@ static false positives. Here roles come from evidence accumulated per tracked pe
 (:mod:`groupleader.roles.ours_tracks`), judged with a bounded hindsight:
 
 * **Groups** (4.2 "a set of people having one leader and his/her current followers"): two people
-  are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly near
-  (bottom-centre distance <= ``ours_near`` mean heights, heights within ``ours_height_ratio``) and
-  co-moving (velocity difference small, both standing counts; walkers at one depth by their
-  heights and image speeds, ``ours_one_depth``), with hysteresis
-  (``ours_affinity_off``); a linked pair still in step up to ``ours_keep_apart`` heights apart
-  keeps its link (a file of visitors stretches behind its guide). Groups merge by average linkage (``ours_group_linkage``), so one
-  link cannot chain strangers into a group. A link to someone HOG no longer sees stops counting
-  once a companion of that person who stayed nearer to where they were last seen is seen far
-  from this one (``ours_stale_link``). Every group gets a persistent id
-  (``Detections.group_ids``, kept by the majority of its members) and a leader where the
-  evidence supports one; the first group (the one together longest keeps the
-  place, ``ours_primary_margin``) carries leader/member in ``roles``; everyone else is a
-  non-member there (passers-by, distant people, static false positives that stand apart).
+  are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly
+  (``ours_affinity``) near (bottom-centre distance <= ``ours_near`` mean heights, heights within
+  ``ours_height_ratio``) and co-moving (velocity difference small, at one depth by their heights
+  and image speeds; both standing counts with ``ours_standing_links``). Groups merge by average
+  linkage (``ours_group_linkage``), so one link cannot chain strangers into a group. Every group
+  gets a persistent id (``Detections.group_ids``, kept by the majority of its members) and a
+  leader where the evidence supports one; the first group (largest, then together longest)
+  carries leader/member in ``roles``; everyone else is a non-member there (passers-by, distant
+  people, static false positives that stand apart), with their own group's roles in
+  ``group_roles``.
 * **Persons, not track ids**: a track id split in two continues one person's evidence
   (``ours_stitch``), and a track id that jumps onto another box starts a new one (``ours_jump``).
 * **Cameraman** (6.4): a group mover who is not following: the first to start, with an early
-  speed ``ours_cam_speed_ratio`` times different from the others', or the last to start,
-  ``ours_cam_trail_lag`` frames after the first and last in line. He is a non-member (4.2).
+  speed ``ours_cam_speed_ratio`` times different from the others', or the last to start, a
+  velocity window (``ours_velocity_frames``) after the first and last in line. He is a
+  non-member (4.2).
 * **Leader**, in this order: the initiator (paper 4.2: the leader "initiates the movement"),
   whose onset precedes every other group member's by ``ours_onset_tie`` frames; else the person
   in front in the walking direction by ``ours_front_margin`` heights on ``ours_front_share`` of
-  the group's moving frames (so in Video 3 the front-most wins, not the first detection); else,
+  the group's judged frames (so in Video 3 the front-most wins, not the first detection); else,
   for a standing group, the one who gesticulates the most (3.1), by ``ours_gesture_margin``.
-  Nobody qualifies (a pair abreast): no leader, all members. The leader is sticky: another
-  candidate (or nobody) must win ``ours_leader_hold`` consecutive frames, and a leader who walks
-  ahead out of range stays with the group he led for ``ours_cohesion_window`` frames. When the
-  video ends, a group still without a leader takes the one person front-most, looking back,
-  on its people's common sightings of the last frames (at least ``ours_min_common``): a group that
-  formed in the last frames cannot gather ``ours_front_chances`` before the frames run out.
+  Nobody qualifies (a pair abreast): no leader, all members. An initiator is not dropped for
+  nobody, and a leader who walks ahead out of range stays with the group he led for
+  ``ours_cohesion_window`` frames. When the video ends, a group still without a leader takes
+  the one person front-most, looking back, on its people's common sightings of the last frames
+  (at least ``ours_min_common``): a group that formed in the last frames cannot gather the
+  judged frames of a running decision before the frames run out.
 
 Frame t is released when frame t + ``ours_latency`` has been seen, with the roles decided then;
 :meth:`OurRoles.flush` releases the rest. The Transitory/Stationary ``state`` is not needed: each

@@ -24,7 +24,7 @@ class Grouping:
         against, so one spurious link (strangers pausing at one shop window) cannot chain two
         groups and a bystander into one big group that takes the roles."""
         clusters = [[t] for t in sorted(self.tracks)]
-        links = self.linked - self._contradicted_links()
+        links = self.linked
 
         def linkage(a: list[int], b: list[int]) -> float:
             known = linked = 0
@@ -116,7 +116,7 @@ class Grouping:
         # Judged only once everyone in the group has set off (the trailer is the last of all).
         waiting = any(self.tracks[t].onset is None for t in group)
         d = self.tracks[last[1]].early_velocity
-        if not waiting and len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_cam_trail_lag and d is not None:
+        if not waiting and len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_velocity_frames and d is not None:
             # Last in line along the trailer's own early walking direction.
             proj = {t: float(self.tracks[t].foot @ d) for _, t in known}
             if proj[last[1]] == min(proj.values()):
