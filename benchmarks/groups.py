@@ -49,15 +49,15 @@ SEQUENCES = {"ETH": "biwi_eth", "Hotel": "biwi_hotel", "Zara01": "ucy_zara01"}
 OUT = Path("/tmp/groups/bench")
 #: The link settings tried by --grid (RoleParams fields of ``ours``; the first is the default):
 #: how near two people walk (``ours_near``, heights), how often they must be linked
-#: (``ours_affinity``).
+#: (``ours_affinity``) and how near two standing people must be (``ours_social``).
 GRID = [{}, {"ours_near": 0.7}, {"ours_affinity": 0.6}, {"ours_near": 0.7, "ours_affinity": 0.6},
-        {"ours_near": 0.55}]
-GRID_KEYS = ("ours_near", "ours_affinity")
+        {"ours_near": 0.55}, {"ours_near": 0.7, "ours_social": 0.9}]
+GRID_KEYS = ("ours_near", "ours_affinity", "ours_social")
 #: ``--grid pedestrians``: the ``ours`` logic itself (not the links wrapper) at the walking link
-#: of the links grid's best worst case (near 0.7), with standing side by side as no
+#: of the links grid's best worst case (near 0.7, social 0.9), with standing side by side as no
 #: evidence (``ours_standing_links``), no id stitching (``ours_stitch_gap`` 0) and the evidence
 #: a pair needs (``ours_min_common`` frames); params.PEDESTRIANS is the setting chosen here.
-_WALK = {"ours_near": 0.7}
+_WALK = {"ours_near": 0.7, "ours_social": 0.9}
 PEDESTRIAN_GRID = [dict(_WALK, **s) for s in (
     {}, {"ours_standing_links": False}, {"ours_stitch_gap": 0}, {"ours_min_common": 25},
     {"ours_standing_links": False, "ours_stitch_gap": 0},
@@ -268,7 +268,7 @@ def real_sequences(logics: list[str]) -> str:
         two = TrueGroups(one.groups + [frozenset(g) for g in SECOND_GROUPS.get(video.name, [])], one.path)
         for logic in logics:
             mode = "ours" if logic.startswith("ours") else logic
-            roles = RoleParams(mode=mode)  # ours names every group (no limit since the limit went)
+            roles = RoleParams(mode=mode, ours_max_groups=99 if logic == "ours-links" else RoleParams().ours_max_groups)
             if video.state is not None:
                 roles = dataclasses.replace(roles, state=video.state)
             out = OUT / "real" / video.name / logic
@@ -426,7 +426,7 @@ def main(argv=None) -> None:
 
     for k, v in list(base.items()):
         base[k] = _coerce(v, getattr(RoleParams(), k))
-    ours_base = dict(base)
+    ours_base = {"ours_max_groups": 99, **base}
     if args.real:
         print(real_sequences(args.logics))
         return

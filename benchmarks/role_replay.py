@@ -272,10 +272,9 @@ def main(argv: list[str] | None = None) -> int:
         (args.rec / "records.json").write_text(json.dumps(records, indent=1, default=float))
         print(json.dumps(summary(records)))
         return 0
-    sets = {}
-    for s in args.set:
-        k, _, v = s.partition("=")
-        sets[k] = v
+    from benchmarks.stability import parse_set
+
+    sets = parse_set(args.set)
     paths = sorted(p for p in args.rec.glob("*/*.pkl")
                    if p.stem.rsplit("-", 1)[1] in args.speeds and (args.copies is None or p.parent.name in args.copies)
                    and (args.sequences is None or p.stem.rsplit("-", 1)[0] in args.sequences))

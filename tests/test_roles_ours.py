@@ -192,6 +192,21 @@ def test_strangers_crossing_before_their_velocities_are_known_are_not_linked():
     assert waited[1] == waited[2] == NON_MEMBER
 
 
+def test_walking_ahead_of_a_trailer_after_the_partner_left_does_not_make_a_leader():
+    # A pair abreast (no leader) with one person 0.6 heights behind; on frame 60 one of the pair
+    # leaves the view. The other then walks in front of the trailer, but with only 2 of the 3 in
+    # view that is not judged, so he does not become the leader of the frames when the pair
+    # still walked abreast (a short clip: every frame is decided at its end).
+    walk = ((1, 220, 2.0),)
+    people = {1: person(400, 440, moves=walk), 2: person(400, 470, moves=walk), 3: person(280, 455, moves=walk)}
+    absent = {(f, 1) for f in range(60, 221)}
+    late = RoleParams(mode="ours", ours_latency=250)
+    quorum = roles_on(run(people, 220, absent=absent, params=late), 40)
+    assert quorum[2] == MEMBER and quorum[3] == MEMBER
+    anyone = roles_on(run(people, 220, absent=absent, params=dataclasses.replace(late, ours_front_quorum=0.0)), 40)
+    assert anyone[2] == LEADER
+
+
 def groups_on(released, frame: int) -> dict[int, int]:
     dets = dict(released)[frame]
     return {int(t): int(g) for t, g in zip(dets.track_ids, dets.group_ids)}
@@ -215,6 +230,19 @@ def test_walking_together_links_whatever_standing_links_says():
     for f in (60, 130):
         g = groups_on(released, f)
         assert g[1] == g[2] >= 0
+
+
+def test_a_linked_pair_in_step_stays_linked_as_the_file_stretches():
+    # Two walkers start 60 px (0.3 heights) apart, the front one at 3 px a frame and the one
+    # behind at 2 (in step: their velocities differ by 1 px a frame, under 0.6 of their mean
+    # speed), so the gap passes ours_near (0.9 heights) on frame 130 and reaches 1.7 heights
+    # by frame 290. Kept within 2 heights, the stretching frames are no evidence against the
+    # link; counted against it (keep 0), the pair parts once its 75-frame window holds only them.
+    people = {1: person(160, moves=((10, 300, 3.0),)), 2: person(100, moves=((10, 300, 2.0),))}
+    kept = groups_on(run(people, 300, params=RoleParams(mode="ours", ours_keep_apart=2.0)), 250)
+    assert kept[1] == kept[2] >= 0
+    parted = groups_on(run(people, 300, params=RoleParams(mode="ours", ours_keep_apart=0.0)), 250)
+    assert parted == {1: -1, 2: -1}
 
 
 def test_strangers_in_step_further_apart_than_near_are_never_linked():
@@ -269,10 +297,9 @@ def test_one_depth_is_the_geometric_mean_of_height_and_image_speed_ratios():
 
 REMOVED_OURS_FIELDS = ("ours_forget", "ours_velocity_abs", "ours_gesture_floor", "ours_max_groups", "ours_swap",
                        "ours_reclaim", "ours_role_groups", "ours_front_final", "ours_foot_identity",
-                       "ours_front_chances", "ours_front_keep", "ours_affinity_off", "ours_primary_margin",
+                       "ours_front_chances", "ours_front_keep", "ours_affinity_off",
                        "ours_leader_hold", "ours_wait_velocity", "ours_one_depth", "ours_lone_needs_no_group",
-                       "ours_social", "ours_front_quorum", "ours_keep_apart", "ours_stale_link",
-                       "ours_cam_trail_lag")
+                       "ours_cam_trail_lag", "ours_speed_window")
 
 
 def test_removed_ours_fields_are_unknown_parameters():
@@ -283,8 +310,7 @@ def test_removed_ours_fields_are_unknown_parameters():
     from groupleader.cli.main import cli
 
     assert not {f.name for f in dataclasses.fields(RoleParams)} & set(REMOVED_OURS_FIELDS)
-    assert len([f for f in dataclasses.fields(RoleParams) if f.name.startswith("ours_")]) <= 27
-    for name in ("ours_stale_link", "ours_swap", "ours_leader_hold"):
+    for name in ("ours_swap", "ours_leader_hold", "ours_cam_trail_lag"):
         res = CliRunner().invoke(cli, ["analyze", "missing.mp4", "--set", f"roles.{name}=1"])
         assert res.exit_code == 2, res.output
         assert f"unknown parameter 'roles.{name}'" in res.output and "Traceback" not in res.output

@@ -324,3 +324,37 @@ def test_a_guide_in_view_for_22_frames_is_named_leader():
     # needed 25, 1 s at 25 fps, and TUD-Stadtmitte at every second frame never named him).
     released = replay(guide_seen_22_frames())
     assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
+
+
+def _file_that_parts():
+    """A guide (1), her follower (2) 0.6 heights behind, and a stranger (3) 0.6 heights behind
+    him, all walking right from frame 5; the follower is lost from frame 61 (HOG misses him);
+    from frame 62 the stranger turns back, so he is more than ``ours_keep_apart`` (2 heights)
+    from the guide from frame 95 on, while she walks on along the follower's path."""
+    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
+              3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
+    return frames_of(people, 200, absent={(f, 2) for f in range(61, 201)})
+
+
+def test_a_stranger_who_walked_off_leaves_the_group_of_a_lost_follower():
+    # The stranger was linked to the follower only (the guide is 1.2 heights from him, never
+    # near); with the follower unseen, that link is the one the guide's presence contradicts.
+    released = replay(_file_that_parts())
+    assert roles_on(released, 30)[3] == MEMBER  # the three walk as one group before the loss
+    for f in (130, 170):
+        roles = roles_on(released, f)
+        assert roles[3] == NON_MEMBER and roles[1] in (LEADER, MEMBER)
+
+
+def test_without_the_check_the_stranger_stays_a_member_while_the_follower_is_unseen():
+    released = replay(_file_that_parts(), dataclasses.replace(OURS, ours_stale_link=0))
+    assert roles_on(released, 170)[3] != NON_MEMBER
+
+
+def test_a_pair_whose_partner_is_lost_keeps_its_group():
+    # Nobody seen contradicts the link of a pair: the guide stays in her group of two.
+    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),))}
+    frames = frames_of(people, 200, absent={(f, 2) for f in range(61, 201)})
+    on, off = replay(frames), replay(frames, dataclasses.replace(OURS, ours_stale_link=0))
+    for f in (100, 150):
+        assert roles_on(on, f) == roles_on(off, f)

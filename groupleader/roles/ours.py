@@ -10,13 +10,17 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly
   (``ours_affinity``) near (bottom-centre distance <= ``ours_near`` mean heights, heights within
   ``ours_height_ratio``) and co-moving (velocity difference small, at one depth by their heights
-  and image speeds; both standing counts with ``ours_standing_links``). Groups merge by average
-  linkage (``ours_group_linkage``), so one link cannot chain strangers into a group. Every group
-  gets a persistent id (``Detections.group_ids``, kept by the majority of its members) and a
-  leader where the evidence supports one; the first group (largest, then together longest)
-  carries leader/member in ``roles``; everyone else is a non-member there (passers-by, distant
-  people, static false positives that stand apart), with their own group's roles in
-  ``group_roles``.
+  and image speeds; both standing within ``ours_social`` counts, ``ours_standing_links``); a
+  linked pair still in step up to ``ours_keep_apart`` heights apart keeps its link (a file of
+  visitors stretches behind its guide). Groups merge by average linkage
+  (``ours_group_linkage``), so one link cannot chain strangers into a group. A link to someone
+  HOG no longer sees stops counting once a companion of that person who stayed nearer to where
+  they were last seen is seen far from this one (``ours_stale_link``). Every group gets a
+  persistent id (``Detections.group_ids``, kept by the majority of its members) and a leader
+  where the evidence supports one; the first group (largest, then together longest; the one
+  that carried the roles keeps the place, ``ours_primary_margin``) carries leader/member in
+  ``roles``; everyone else is a non-member there (passers-by, distant people, static false
+  positives that stand apart), with their own group's roles in ``group_roles``.
 * **Persons, not track ids**: a track id split in two continues one person's evidence
   (``ours_stitch``), and a track id that jumps onto another box starts a new one (``ours_jump``).
 * **Cameraman** (6.4): a group mover who is not following: the first to start, with an early
@@ -26,14 +30,14 @@ static false positives. Here roles come from evidence accumulated per tracked pe
 * **Leader**, in this order: the initiator (paper 4.2: the leader "initiates the movement"),
   whose onset precedes every other group member's by ``ours_onset_tie`` frames; else the person
   in front in the walking direction by ``ours_front_margin`` heights on ``ours_front_share`` of
-  the group's judged frames (so in Video 3 the front-most wins, not the first detection); else,
-  for a standing group, the one who gesticulates the most (3.1), by ``ours_gesture_margin``.
-  Nobody qualifies (a pair abreast): no leader, all members. An initiator is not dropped for
-  nobody, and a leader who walks ahead out of range stays with the group he led for
-  ``ours_cohesion_window`` frames. When the video ends, a group still without a leader takes
-  the one person front-most, looking back, on its people's common sightings of the last frames
-  (at least ``ours_min_common``): a group that formed in the last frames cannot gather the
-  judged frames of a running decision before the frames run out.
+  the group's judged frames (at least ``ours_min_common``, on frames with ``ours_front_quorum``
+  of the group in view); else, for a standing group, the one who gesticulates the most (3.1),
+  by ``ours_gesture_margin``. Nobody qualifies (a pair abreast): no leader, all members. An
+  initiator is not dropped for nobody, and a leader who walks ahead out of range stays with the
+  group he led for ``ours_cohesion_window`` frames. When the video ends, a group still without
+  a leader takes the one person front-most, looking back, on its people's common sightings of
+  the last frames (at least ``ours_min_common``): a group that formed in the last frames cannot
+  gather the judged frames of a running decision before the frames run out.
 
 Frame t is released when frame t + ``ours_latency`` has been seen, with the roles decided then;
 :meth:`OurRoles.flush` releases the rest. The Transitory/Stationary ``state`` is not needed: each
@@ -75,6 +79,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         self.tally: dict[tuple[int, int], int] = {}  # linked frames, not decayed
         self.last_link: dict[tuple[int, int], int] = {}  # last frame the pair was linked
         self.near: dict[tuple[int, int], int] = {}  # frames within ours_near of each other
+        self._primary: int | None = None  # the group id carrying the roles
         self.roles: dict[int, str] = {}
         self.leaders: list[int] = []
         self.cameramen: set[int] = set()
@@ -202,8 +207,9 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         group_leader: dict[int, int] = {}
         groups = self.groups()
         gids = self._name_groups(groups, frame)
+        order = self._role_order(gids, groups)
         rank = 0
-        for gid, group in zip(gids, groups):
+        for gid, group in [(gids[k], groups[k]) for k in order]:
             cams = self._cameramen(group)
             core = [t for t in group if t not in cams]
             cameramen |= cams

@@ -24,7 +24,7 @@ class Grouping:
         against, so one spurious link (strangers pausing at one shop window) cannot chain two
         groups and a bystander into one big group that takes the roles."""
         clusters = [[t] for t in sorted(self.tracks)]
-        links = self.linked
+        links = self.linked - self._contradicted_links()
 
         def linkage(a: list[int], b: list[int]) -> float:
             known = linked = 0
@@ -96,6 +96,26 @@ class Grouping:
             self._groups_seen[out[k]] = (frozenset(g), frame)
         self._groups_seen = {g: v for g, v in self._groups_seen.items() if frame - v[1] <= max(1, self.latency)}
         return out
+
+    def _together(self, group: list[int]) -> float:
+        """Mean linked frames per pair of the group (not decayed): how long it has been one."""
+        n = len(group)
+        return self.weight(group) / max(1, n * (n - 1) // 2)
+
+    def _role_order(self, gids: list[int], groups: list[list[int]]) -> list[int]:
+        """Indices of ``groups`` in the order they take roles: the group that carried the roles
+        last keeps the first place, while any of its people is remembered, until another has
+        been together ``ours_primary_margin`` times as long per pair (the labels' R5: one group
+        per sequence; hysteresis: the roles do not jump to a crowd that forms later)."""
+        order = list(range(len(groups)))
+        if self._primary in gids:
+            k = gids.index(self._primary)
+            top = order[0]
+            if top != k and self._together(groups[top]) < self.p.ours_primary_margin * self._together(groups[k]):
+                order.remove(k)
+                order.insert(0, k)
+        self._primary = gids[order[0]] if order else self._primary
+        return order
 
     def _cameramen(self, group: list[int]) -> set[int]:
         """Movers who are not following (6.4): a leading sprinter or a late trailer."""

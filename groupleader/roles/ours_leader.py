@@ -72,7 +72,7 @@ class LeaderChoice:
         """The front-most present member (by ``ours_front_margin`` heights) wins this frame."""
         d = self._direction(core, frame)
         here = [t for t in core if self.tracks[t].last_seen == frame]
-        if d is None or len(here) < 2:
+        if d is None or len(here) < 2 or len(here) < self.p.ours_front_quorum * len(core):
             return
         # One scale for everyone: dividing each foot by its own height would turn a few pixels
         # of HOG box-size jitter into a lead of many heights far from the image origin.

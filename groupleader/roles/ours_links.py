@@ -26,17 +26,19 @@ class PairLinks:
 
     def _linked_now(self, a: TrackEvidence, b: TrackEvidence, dist: float) -> int | None:
         """1 when the two, ``dist`` apart (:meth:`_gap`), are near and co-moving on this frame (both
-        were just added), or near and both standing (``ours_standing_links``); None when the
-        frame is no evidence: a velocity still unknown, or both standing with
-        ``ours_standing_links`` off."""
-        if dist > self.p.ours_near:
+        were just added); None when the frame is no evidence: a velocity still unknown, both
+        standing with ``ours_standing_links`` off, or a linked pair
+        walking in step further apart than ``ours_near`` (up to ``ours_keep_apart``)."""
+        key = (min(a.tid, b.tid), max(a.tid, b.tid))
+        keep = self.p.ours_keep_apart if key in self.linked else 0.0
+        if dist > max(self.p.ours_near, self.p.ours_social, keep):
             return 0
         if a.velocity is None or b.velocity is None:
             # Two strangers crossing are near for a few frames before either has a velocity;
             # counting those frames as links made them a group for the next window.
             return None
         if not a.moving() and not b.moving():
-            return 1 if self.p.ours_standing_links else None  # standing together
+            return 1 if self.p.ours_standing_links else None  # standing together: Hall's social distance
         # One scale for the pair, as in the gap: one depth, one image velocity (at one pace the
         # image speed grows as 1/depth, so each walker's own height would compare a nearer one's
         # speed in his heights with the far pair's in theirs).
@@ -44,8 +46,11 @@ class PairLinks:
         va, vb = a.velocity / scale, b.velocity / scale
         tol = max(self.p.ours_min_speed, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
         # In step: co-moving at one depth (a walker in another lane can match the pair's pace).
-        if np.hypot(*(va - vb)) <= tol and self._one_depth(a, b):
+        in_step = np.hypot(*(va - vb)) <= tol and self._one_depth(a, b)
+        if dist <= self.p.ours_near and in_step:
             return 1
+        if in_step and dist <= keep and a.moving() and b.moving():
+            return None  # a linked pair in step, further apart: a file stretching, not parting
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
 
@@ -67,6 +72,32 @@ class PairLinks:
         if not flags or len(flags) < self.p.ours_min_common:
             return 0.0
         return sum(flags) / len(flags)  # 0/1 flags: the same value as np.mean, without its cost per call
+
+    def _contradicted_links(self) -> set[tuple[int, int]]:
+        """Links (a, p) that no longer join groups (``ours_stale_link``): p unseen for more than
+        that many frames, a seen now, and another companion q linked to p seen now, further than
+        ``ours_keep_apart`` from a and nearer than a to p's last foot. The link itself is kept:
+        p seen again is judged afresh."""
+        stale = self.p.ours_stale_link
+        if stale <= 0 or not self.linked:
+            return set()
+        now = self._last_frame or 0
+        seen = {t for t, ev in self.tracks.items() if ev.last_seen == now}
+        out = set()
+        for key in self.linked:
+            for a, p in (key, key[::-1]):
+                if a not in seen or p in seen or self.tracks[p].last_seen >= now - stale:
+                    continue
+                # Of two companions that have parted, the one nearer to where p was last seen
+                # keeps p: the one who walked off is the one the missing evidence would contradict.
+                where = self.tracks[p].foot
+                mine = float(np.hypot(*(self.tracks[a].foot - where)))
+                if any((min(p, q), max(p, q)) in self.linked
+                       and self._gap(self.tracks[a], self.tracks[q]) > self.p.ours_keep_apart
+                       and float(np.hypot(*(self.tracks[q].foot - where))) < mine
+                       for q in seen if q != a):
+                    out.add(key)
+        return out
 
     def weight(self, group: list[int]) -> float:
         """Frames the group has been together: linked frames summed over its pairs, not decayed

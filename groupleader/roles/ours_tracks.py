@@ -33,7 +33,7 @@ class TrackEvidence:
     heights from where it stood, the last sighting still within ``ours_onset_rest`` heights of
     it (the paper's Video 1 failure, 6.4: frames missed at the start do not delay the onset).
     ``censored``: the person was already walking when first seen (no onset can be measured).
-    ``early_speed``: speed in heights/frame over the ``ours_speed_window`` frames after onset.
+    ``early_speed``: speed in heights/frame over the ``ours_velocity_frames`` frames after onset.
     ``gesture``: summed motion share on frames the person stood still
     and no other box overlapped it (paper 3.1: leaders "gesticulate the most", motion inside the
     box without displacement), decayed by ``1 - 1/ours_history`` per frame.
@@ -166,7 +166,7 @@ class TrackEvidence:
     def _early_speed(self, frame: int) -> None:
         if self.onset is None or self.early_speed is not None:
             return
-        end = self.onset + self.p.ours_speed_window
+        end = self.onset + self.p.ours_velocity_frames
         if frame < end:
             return
         rows = self._rows(self.onset)

@@ -12,11 +12,12 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
                  "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
-                 "ours_speed_window:>=1 ours_near:>=0 ours_height_ratio:>=1 "
-                 "ours_velocity_rel:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
+                 "ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
+                 "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_gesture_min:>=0 ours_gesture_margin:>=0 "
-                 "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1")
+                 "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
+                 "ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -73,7 +74,8 @@ class RoleParams:
     #: unseen this many frames is forgotten (at least ``ours_latency`` + 1, so pending frames keep
     #: their roles).
     ours_history: int = 150
-    #: Velocity = least-squares slope of the box centre over this many frames; HOG boxes jitter
+    #: Velocity = least-squares slope of the box centre over this many frames (so is the early
+    #: speed after a walking onset, the cameraman's sprint of 6.4); HOG boxes jitter
     #: ~5 px, which a 12-frame fit brings under 0.6 px/frame (walking here: 1.6-2.6 px/frame).
     ours_velocity_frames: int = 12
     #: Moving = faster than this many heights/frame (0.8 px/frame for a 200 px person; a tour's
@@ -86,14 +88,13 @@ class RoleParams:
     ours_onset_rest: float = 0.06
     #: Two onsets within this many frames are simultaneous (the paper's Video 3: no initiator).
     ours_onset_tie: int = 3
-    #: Frames after onset over which the early speed is measured (the cameraman's sprint, 6.4).
-    ours_speed_window: int = 15
     #: Near: bottom-centre distance at most this many mean heights, about 1.5 m for 1.7 m people
     #: (Hall's personal distance ends at 1.2 m; annotations/PROTOCOL.md R1 uses 1.5 m).
     ours_near: float = 0.9
-    #: ... and box heights within this ratio (people at other depths are not together); two
-    #: walkers are at one depth when the geometric mean of their box-height ratio and image-speed
-    #: ratio (one stature, one pace: both grow as 1/depth) is within it too.
+    #: People standing still are together up to this many heights apart (Hall's social distance
+    #: reaches 2.1 m, 1.25 heights); so is a member closing in on the group (joining it).
+    ours_social: float = 1.25
+    #: ... and box heights within this ratio (people at other depths are not together).
     ours_height_ratio: float = 1.4
     #: Co-moving: velocity difference at most max(``ours_min_speed``, this x mean speed),
     #: heights/frame (below walking speed a velocity is HOG's jitter, so that is the floor).
@@ -120,6 +121,10 @@ class RoleParams:
     #: Two clusters of people merge into one group when at least this share of their pairs
     #: seen together are linked (average linkage; 0 would chain them by any single link).
     ours_group_linkage: float = 0.5
+    #: The group carrying the roles keeps them until another has been together this many
+    #: times as many frames per pair (hysteresis; without it the suite's --fast report split
+    #: loses 0.8, docs/notebook/2026-12-24-fewer-knobs.md).
+    ours_primary_margin: float = 2.0
     #: Identity (ours): a track id keeps its person while its box's foot stays within this many
     #: heights of where that person should be (last foot + velocity x frames since); a bigger
     #: jump is the greedy matcher taking another person's box.
@@ -148,13 +153,39 @@ class RoleParams:
     #: person who turns back keeps their height (ours: same section). 0: off.
     ours_turn_height: float = 1.25
     ours_turn_cos: float = -0.5
-    #: Two people standing within ``ours_near`` of each other count as linked on that frame (a
-    #: group listening to its guide); frames before both have a velocity are no evidence either
-    #: way. False: frames on which both stand are no evidence either way either, so
+    #: Front-most is judged only on frames where at least this share of the group is in view
+    #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
+    #: by the detector says nothing about who leads; counting those frames made the second of
+    #: a pair the leader, back to the frames where the first still walked ahead of him
+    #: (docs/notebook/2026-12-17-lab-notebook.md "Role stability: evidence only once walking directions are known").
+    ours_front_quorum: float = 0.67
+    #: Two people standing within ``ours_social`` of each other count as linked on that frame
+    #: (Hall's social distance: a group listening to its guide), as do people near each other
+    #: before their velocities are known (unless ``ours_wait_velocity``). False: those frames are no evidence either way, so
     #: only walking together links; on surveillance trajectories
     #: strangers wait side by side (ours: measured in docs/notebook/2026-12-17-lab-notebook.md "Groups on
     #: trajectories: standing people and the person tracker on video").
     ours_standing_links: bool = True
+    #: A linked pair that keeps walking in step (velocities within the ``ours_velocity_rel``
+    #: tolerance) further apart than ``ours_near`` but within this many mean heights gives no
+    #: evidence either way on those frames, so its link holds while the pair stays in step; 0:
+    #: such frames count against the link. 2 heights (about 3.5 m) is the outer edge of Hall's
+    #: social distance (Hall 1966, "The Hidden Dimension": 1.2-3.7 m). Without it a file of visitors that
+    #: stretches behind its guide splits wherever the detector found the tail late, since the
+    #: few near frames are outweighed by the in-step frames further apart (ours: measured in
+    #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: a file that stretches").
+    ours_keep_apart: float = 2.0
+    #: A link to a person unseen for more than this many frames stops joining groups once
+    #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
+    #: one and nearer to where the person was last seen. A pair is judged only on frames where
+    #: both are seen, so without it a stranger who walked beside one of a pair for a few
+    #: seconds stays in their group for as long as HOG misses that one (``ours_history``, 150
+    #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
+    #: frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
+    #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
+    #: pair whose partner has no other companion keeps its link: nobody seen contradicts it.
+    #: 0: off.
+    ours_stale_link: int = 25
 
 
 @dataclass(frozen=True)
