@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 from test_roles_ours import frames_of, person, roles_on
 
 from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, Detections
@@ -92,8 +91,7 @@ def test_two_groups_get_two_persistent_ids_and_their_own_leaders():
     # A file of three on the left and a pair abreast on the right, 600 px apart, all walking.
     people = {**file_of_three(),
               4: person(1100, 440, moves=((5, 120, 1.8),)), 5: person(1100, 470, moves=((5, 120, 1.8),))}
-    params = RoleParams(mode="ours", ours_role_groups=2)
-    logic = OurRoles(params=params)
+    logic = OurRoles(params=RoleParams(mode="ours"))
     released = []
     for f, dets in frames_of(people, 120):
         released += logic.update(f, dets, None)
@@ -104,7 +102,11 @@ def test_two_groups_get_two_persistent_ids_and_their_own_leaders():
         gid = {int(t): int(g) for t, g in zip(dets.track_ids, dets.group_ids)}
         assert gid[1] == gid[2] == gid[3] >= 0 and gid[4] == gid[5] >= 0 and gid[1] != gid[4]
         seen.add((gid[1], gid[4]))
-        assert roles_on(released, f) == {1: LEADER, 2: MEMBER, 3: MEMBER, 4: MEMBER, 5: MEMBER}
+        # The trio carries the roles (the paper's one guided group); the pair's own roles are
+        # in group_roles (groups.csv), with nobody leading a pair abreast.
+        assert roles_on(released, f) == {1: LEADER, 2: MEMBER, 3: MEMBER, 4: NON_MEMBER, 5: NON_MEMBER}
+        assert {int(t): r for t, r in zip(dets.track_ids, dets.group_roles)} == {
+            1: "", 2: "", 3: "", 4: MEMBER, 5: MEMBER}
     assert len(seen) == 1  # the same two ids on every frame
 
 
@@ -180,8 +182,6 @@ def test_a_walker_whose_box_shrinks_stays_one_person():
     # the whole history long before they are 1.4 times smaller than the last dozen.
     boxes = {f: (100 + 1.5 * f, 440 - 0.6 * f, 200 - 0.75 * f) for f in range(1, 121)}
     assert len(set(persons_of_track_1(one_track(boxes)))) == 1
-    old = dataclasses.replace(OURS, ours_foot_identity=False)
-    assert len(set(persons_of_track_1(one_track(boxes), old))) > 1
 
 
 def crossing(other_height: float, back: bool = True):
@@ -216,16 +216,27 @@ def late_guide(lead_px: float):
 
 
 def test_a_guide_found_late_leads_at_the_end_of_the_clip():
-    # 0.6 heights ahead on all 25 frames both are seen (96-120), but the pair links on about
-    # frame 110: fewer judged frames than ours_front_chances (25) before the clip ends.
+    # 0.6 heights ahead on all 25 frames both are seen (96-120); the pair links on about frame
+    # 110, and the clip ends before the frames of the running decision would all be judged.
     released = replay(late_guide(120.0))
     for f in (100, 110, 120):
         assert roles_on(released, f) == {1: LEADER, 2: MEMBER}
-    off = replay(late_guide(120.0), dataclasses.replace(OURS, ours_front_final=0))
-    assert roles_on(off, 110) == {1: MEMBER, 2: MEMBER}
-    # 25 common sightings are enough for 25 and too few for 26.
-    assert roles_on(replay(late_guide(120.0), dataclasses.replace(OURS, ours_front_final=25)), 110)[1] == LEADER
-    assert roles_on(replay(late_guide(120.0), dataclasses.replace(OURS, ours_front_final=26)), 110)[1] == MEMBER
+
+
+def test_the_look_back_needs_min_common_common_sightings():
+    # Seen together on the last 25 frames only: enough for a look back that asks 25 common
+    # sightings, not for one that asks 26 (ours_min_common also gates the pair's link, so the
+    # pair is linked with the default and judged by the look back with the value given here).
+    logic = OurRoles(params=OURS)
+    for f, dets in late_guide(120.0):
+        logic.update(f, dets, None)
+    core = sorted(logic.group_of)
+    assert len(core) == 2
+    assert logic._front_in_hindsight(core) == logic._person_of[1]  # the guide
+    logic.p = dataclasses.replace(OURS, ours_min_common=26)
+    assert logic._front_in_hindsight(core) is None
+    logic.p = dataclasses.replace(OURS, ours_min_common=25)
+    assert logic._front_in_hindsight(core) == logic._person_of[1]
 
 
 def test_a_lead_on_only_some_frames_names_nobody_at_the_end():
@@ -243,156 +254,28 @@ def test_two_people_each_ahead_on_some_frames_name_nobody_at_the_end():
     # With the share asked for lowered to 0.1, only "nobody else front-most" stops a leader.
     people = {1: person(360, 440, moves=((5, 120, 8.0),)), 2: person(300, 440, moves=((5, 95, 8.0), (96, 120, 13.0)))}
     frames = frames_of(people, 120, absent={(f, 1) for f in range(1, 96)})
-    low = dataclasses.replace(OURS, ours_front_share=0.1)
-    assert roles_on(replay(frames, low), 110) == {1: MEMBER, 2: MEMBER}
+    # (The look back itself, asked at the clip's end: with the share this low the running rule
+    # would name whoever was ahead on the last judged frames.)
+    def look_back(frames):
+        logic = OurRoles(params=OURS)
+        for f, dets in frames:
+            logic.update(f, dets, None)
+        logic.p = dataclasses.replace(OURS, ours_front_share=0.1)
+        core = sorted(logic.group_of)
+        assert len(core) == 2
+        return logic, logic._front_in_hindsight(core)
+
+    assert look_back(frames)[1] is None
     # The same share with one person front-most on some frames only: he leads.
-    assert roles_on(replay(late_guide(50.0), low), 110) == {1: LEADER, 2: MEMBER}
+    logic, leader = look_back(late_guide(50.0))
+    assert leader == logic._person_of[1]
 
 
 def test_the_end_of_clip_rule_leaves_a_named_leader_alone():
-    # The file of three has its leader long before the end: the rule changes nothing.
-    frames = frames_of(file_of_three(), 120)
-    on, off = replay(frames), replay(frames, dataclasses.replace(OURS, ours_front_final=0.0))
+    # The file of three has its leader long before the end: the look back changes nothing.
+    released = replay(frames_of(file_of_three(), 120))
     for f in (60, 100, 120):
-        assert roles_on(on, f) == roles_on(off, f) == {1: LEADER, 2: MEMBER, 3: MEMBER}
-
-
-def swap_at_a_crossing(after: float = 2.0, first: float = 2.0):
-    """Track 1 walks at ``first`` px/frame (right) and track 2 left at 2, both 200 px tall, until
-    they meet on frame 60; from frame 61 only track 2 has a box, at ``after`` px/frame."""
-    frames = []
-    for f in range(1, 101):
-        boxes = {}
-        if f <= 60:
-            boxes[1] = (220 + first * (f - 60), 440, 200.0)
-            boxes[2] = (340 - 2 * f, 440, 200.0)
-        else:
-            boxes[2] = (220 + after * (f - 60), 440, 200.0)
-        tids = sorted(boxes)
-        xywh = np.array([[x - 35, foot - h, 70, h] for x, foot, h in (boxes[t] for t in tids)])
-        frames.append((f, Detections(xywh, np.ones(len(tids)), np.array(tids), motion=np.full(len(tids), 0.15))))
-    return frames
-
-
-def logic_after(frames, params):
-    logic = OurRoles(params=params)
-    for f, dets in frames:
-        logic.update(f, dets, None)
-    return logic
-
-
-SWAP = dataclasses.replace(OURS, ours_swap=0.5)  # off by default (docs/notebook/2026-12-17-lab-notebook.md)
-
-
-def test_a_track_id_that_took_the_other_walkers_box_at_a_crossing_is_handed_over():
-    assert OURS.ours_swap == 0  # off by default
-    logic = logic_after(swap_at_a_crossing(), SWAP)
-    a, b = 1, 2  # the persons of tracks 1 and 2, in order of appearance
-    assert logic._person_of[2] == a
-    frames_of_a = [int(r[0]) for r in logic.tracks[a].buf]
-    # Every box since the crossing is the first walker's, also those before the turn showed.
-    assert frames_of_a == list(range(1, 101))
-    assert logic.tracks[b].last_seen == 60
-    off = logic_after(swap_at_a_crossing(), dataclasses.replace(OURS, ours_swap=0.0))
-    assert off._person_of[2] == b and off.tracks[b].last_seen == 100
-
-
-def test_a_walker_who_turns_back_or_walks_on_beside_a_lost_one_stays_himself():
-    # Track 1's walker went left at 1 px/frame (a box turning right is not his), or track 2's box
-    # walks on (left) or stops: no turn back, no hand-over.
-    for after, first in ((2.0, -1.0), (-2.0, 2.0), (0.0, 2.0)):
-        logic = logic_after(swap_at_a_crossing(after, first), SWAP)
-        assert logic._person_of[2] == 2 and logic.tracks[2].last_seen == 100
-        assert logic.tracks[1].last_seen == 60
-
-
-def test_the_leader_whose_box_a_passer_by_took_at_a_crossing_stays_the_leader():
-    # Track 1 leads track 3 (0.6 heights behind, both walking right at 2 px/frame); track 2
-    # walks left at 3 px/frame, reaches track 1 on frame 30, and from frame 31 its id is on the
-    # leader's box. The frames since the crossing are the leader's, front-most in her group.
-    frames = []
-    for f in range(1, 91):
-        boxes = {3: (100 + 2 * f, 440.0)}
-        if f <= 30:
-            boxes[1] = (220 + 2 * f, 440.0)
-            boxes[2] = (280 + 3 * (30 - f), 440.0)
-        else:
-            boxes[2] = (220 + 2 * f, 440.0)
-        tids = sorted(boxes)
-        xywh = np.array([[x - 35, foot - 200, 70, 200] for x, foot in (boxes[t] for t in tids)])
-        frames.append((f, Detections(xywh, np.ones(len(tids)), np.array(tids), motion=np.full(len(tids), 0.15))))
-
-    def roles(params):
-        out = {1: [], 2: [], 3: []}
-        for _, dets in replay(frames, params):
-            for t, r in zip(dets.track_ids.tolist(), dets.roles):
-                out[t].append(r)
-        return out
-
-    on = roles(SWAP)
-    assert set(on[1]) == {LEADER} and set(on[3]) == {MEMBER}
-    assert set(on[2][:30]) == {NON_MEMBER} and set(on[2][30:]) == {LEADER}
-    off = roles(dataclasses.replace(OURS, ours_swap=0.0))
-    assert LEADER not in off[1] + off[2] + off[3]
-
-
-def ids_swapped_at_a_crossing(swap: bool = True):
-    """Walker A (track 1) walks right at 2 px/frame; walker B (track 2) walks left at 2 px/frame,
-    is lost on frames 41-59 (hidden behind A) and found again on frame 60, 40 px (0.2 heights)
-    past A. With ``swap`` the tracker puts track 1 on B's box and brings track 2 back on A's."""
-    frames = []
-    for f in range(1, 101):
-        a, b = (100 + 2 * f, 440.0), (180 + 2 * (60 - f), 440.0)
-        boxes = {1: a} if 41 <= f <= 59 else ({1: b, 2: a} if swap and f >= 60 else {1: a, 2: b})
-        tids = sorted(boxes)
-        xywh = np.array([[x - 35, foot - 200, 70, 200] for x, foot in (boxes[t] for t in tids)])
-        frames.append((f, Detections(xywh, np.ones(len(tids)), np.array(tids), motion=np.full(len(tids), 0.15))))
-    return frames
-
-
-RECLAIM = dataclasses.replace(OURS, ours_reclaim=0.1)  # off by default (docs/notebook/2026-12-17-lab-notebook.md)
-
-
-def test_a_walker_whose_id_came_back_on_her_box_at_a_crossing_keeps_her_person():
-    assert OURS.ours_reclaim == 0  # off by default
-    logic = logic_after(ids_swapped_at_a_crossing(), RECLAIM)
-    # Persons 1 and 2 are A and B (order of appearance): track 2 now carries A, track 1 B.
-    assert logic._person_of == {1: 2, 2: 1}
-    assert [int(r[0]) for r in logic.tracks[1].buf] == list(range(1, 101))
-    assert [int(r[0]) for r in logic.tracks[2].buf] == [*range(1, 41), *range(60, 101)]
-    # Off: track 1 carries A's person onto B's box (0.2 heights is no jump).
-    off = logic_after(ids_swapped_at_a_crossing(), OURS)
-    assert off._person_of[1] == 1 and off._person_of[2] == 2
-    assert off.tracks[2].last_seen == 100 and off.tracks[1].last_seen == 100
-
-
-def test_an_id_back_from_a_gap_beside_a_walker_who_kept_hers_takes_nothing():
-    # No swap: track 2 comes back on B's own box, 0.2 heights from A, whose box is where she
-    # should be. Every box stays with its own person.
-    on = logic_after(ids_swapped_at_a_crossing(swap=False), RECLAIM)
-    off = logic_after(ids_swapped_at_a_crossing(swap=False), OURS)
-    assert on._person_of == off._person_of == {1: 1, 2: 2}
-    assert [int(r[0]) for r in on.tracks[2].buf] == [*range(1, 41), *range(60, 101)]
-
-
-def test_the_box_her_id_slid_onto_goes_back_to_its_walker_not_to_a_nearer_lost_one():
-    # As above, but B sped up while hidden (at 3.5 px/frame: found on frame 60 at x 150, 30 px,
-    # 0.15 heights, from where he was predicted), and C, who walked 30 px ahead of him and was
-    # lost on frame 58, is predicted right on that box. The ids were swapped, so the box whose
-    # id A's returning box took is B's, the person that id carried, not C's.
-    frames = []
-    for f in range(1, 101):
-        a = (100 + 2 * f, 440.0)
-        b = (298 - 2 * f, 440.0) if f <= 40 else (220 - 3.5 * (f - 40), 440.0) if f <= 60 else (150 - 2 * (f - 60), 440.0)
-        boxes = {1: a} if 41 <= f <= 59 else ({1: b, 2: a} if f >= 60 else {1: a, 2: b})
-        if f <= 58:
-            boxes[3] = (270 - 2 * f, 440.0)
-        tids = sorted(boxes)
-        xywh = np.array([[x - 35, foot - 200, 70, 200] for x, foot in (boxes[t] for t in tids)])
-        frames.append((f, Detections(xywh, np.ones(len(tids)), np.array(tids), motion=np.full(len(tids), 0.15))))
-    logic = logic_after(frames, RECLAIM)
-    assert logic._person_of[1] == 2 and logic._person_of[2] == 1
-    assert logic.tracks[3].last_seen == 58
+        assert roles_on(released, f) == {1: LEADER, 2: MEMBER, 3: MEMBER}
 
 
 def pair_abreast_and_a_still_gesturer():
@@ -408,13 +291,6 @@ def test_a_still_man_apart_does_not_lead_a_walking_group_without_a_leader():
     released = replay(frames_of(pair_abreast_and_a_still_gesturer(), 120))
     for f in (30, 60, 90, 120):
         assert roles_on(released, f) == {1: MEMBER, 2: MEMBER, 3: NON_MEMBER}
-
-
-def test_without_the_gate_the_still_man_is_named_leader():
-    # The scenario does reach the lone-gesturer rule: with the gate off he leads.
-    params = dataclasses.replace(OURS, ours_lone_needs_no_group=False)
-    released = replay(frames_of(pair_abreast_and_a_still_gesturer(), 120), params)
-    assert roles_on(released, 60) == {1: MEMBER, 2: MEMBER, 3: LEADER}
 
 
 def test_a_lone_gesturer_still_leads_while_no_group_has_formed():
@@ -438,16 +314,14 @@ def guide_seen_22_frames():
 def test_the_short_guide_is_named_with_windows_of_half_the_frames():
     # The cause of the failure below: every evidence window counts frames. Halved (the windows'
     # seconds at the halved rate), the same boxes name her.
-    half = dataclasses.replace(OURS, ours_velocity_frames=6, ours_min_common=4, ours_front_chances=12)
+    half = dataclasses.replace(OURS, ours_velocity_frames=6, ours_min_common=4)
     released = replay(guide_seen_22_frames(), half)
     assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
 
 
-@pytest.mark.xfail(strict=True, reason="evidence windows count frames: a velocity over 12 frames, 8 common "
-                   "frames to link, 25 judged frames to be front-most; a guide in view for 22 frames is "
-                   "never named (TUD-Stadtmitte at every second frame). Windows in seconds break "
-                   "PETS09-S3-MF1 at 7 fps (docs/notebook/2026-12-17-lab-notebook.md 'Role stability: every second frame').")
 def test_a_guide_in_view_for_22_frames_is_named_leader():
+    # Front-most needs ours_min_common (8) judged frames, as a pair link needs common frames (it
+    # needed 25, 1 s at 25 fps, and TUD-Stadtmitte at every second frame never named him).
     released = replay(guide_seen_22_frames())
     assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
 

@@ -7,35 +7,37 @@ static false positives. Here roles come from evidence accumulated per tracked pe
 (:mod:`groupleader.roles.ours_tracks`), judged with a bounded hindsight:
 
 * **Groups** (4.2 "a set of people having one leader and his/her current followers"): two people
-  are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly near
-  (bottom-centre distance <= ``ours_near`` mean heights, heights within ``ours_height_ratio``) and
-  co-moving (velocity difference small, both standing counts; walkers at one depth by their
-  heights and image speeds, ``ours_one_depth``), with hysteresis
-  (``ours_affinity_off``); a linked pair still in step up to ``ours_keep_apart`` heights apart
-  keeps its link (a file of visitors stretches behind its guide). Groups merge by average linkage (``ours_group_linkage``), so one
-  link cannot chain strangers into a group. A link to someone HOG no longer sees stops counting
-  once a companion of that person who stayed nearer to where they were last seen is seen far
-  from this one (``ours_stale_link``). Every group gets a persistent id
-  (``Detections.group_ids``, kept by the majority of its members) and a leader where the
-  evidence supports one; the first ``ours_role_groups`` (the one together longest keeps the
-  place, ``ours_primary_margin``) carry leader/member in ``roles``; everyone else is a
-  non-member there (passers-by, distant people, static false positives that stand apart).
+  are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly
+  (``ours_affinity``) near (bottom-centre distance <= ``ours_near`` mean heights, heights within
+  ``ours_height_ratio``) and co-moving (velocity difference small, at one depth by their heights
+  and image speeds; both standing within ``ours_social`` counts, ``ours_standing_links``); a
+  linked pair still in step up to ``ours_keep_apart`` heights apart keeps its link (a file of
+  visitors stretches behind its guide). Groups merge by average linkage
+  (``ours_group_linkage``), so one link cannot chain strangers into a group. A link to someone
+  HOG no longer sees stops counting once a companion of that person who stayed nearer to where
+  they were last seen is seen far from this one (``ours_stale_link``). Every group gets a
+  persistent id (``Detections.group_ids``, kept by the majority of its members) and a leader
+  where the evidence supports one; the first group (largest, then together longest; the one
+  that carried the roles keeps the place, ``ours_primary_margin``) carries leader/member in
+  ``roles``; everyone else is a non-member there (passers-by, distant people, static false
+  positives that stand apart), with their own group's roles in ``group_roles``.
 * **Persons, not track ids**: a track id split in two continues one person's evidence
   (``ours_stitch``), and a track id that jumps onto another box starts a new one (``ours_jump``).
 * **Cameraman** (6.4): a group mover who is not following: the first to start, with an early
-  speed ``ours_cam_speed_ratio`` times different from the others', or the last to start,
-  ``ours_cam_trail_lag`` frames after the first and last in line. He is a non-member (4.2).
+  speed ``ours_cam_speed_ratio`` times different from the others', or the last to start, a
+  velocity window (``ours_velocity_frames``) after the first and last in line. He is a
+  non-member (4.2).
 * **Leader**, in this order: the initiator (paper 4.2: the leader "initiates the movement"),
   whose onset precedes every other group member's by ``ours_onset_tie`` frames; else the person
   in front in the walking direction by ``ours_front_margin`` heights on ``ours_front_share`` of
-  the group's moving frames (so in Video 3 the front-most wins, not the first detection); else,
-  for a standing group, the one who gesticulates the most (3.1), by ``ours_gesture_margin``.
-  Nobody qualifies (a pair abreast): no leader, all members. The leader is sticky: another
-  candidate (or nobody) must win ``ours_leader_hold`` consecutive frames, and a leader who walks
-  ahead out of range stays with the group he led for ``ours_cohesion_window`` frames. When the
-  video ends, a group still without a leader takes the one person front-most, looking back,
-  on its people's common sightings of the last frames (``ours_front_final``): a group that
-  formed in the last frames cannot gather ``ours_front_chances`` before the frames run out.
+  the group's judged frames (at least ``ours_min_common``, on frames with ``ours_front_quorum``
+  of the group in view); else, for a standing group, the one who gesticulates the most (3.1),
+  by ``ours_gesture_margin``. Nobody qualifies (a pair abreast): no leader, all members. An
+  initiator is not dropped for nobody, and a leader who walks ahead out of range stays with the
+  group he led for ``ours_cohesion_window`` frames. When the video ends, a group still without
+  a leader takes the one person front-most, looking back, on its people's common sightings of
+  the last frames (at least ``ours_min_common``): a group that formed in the last frames cannot
+  gather the judged frames of a running decision before the frames run out.
 
 Frame t is released when frame t + ``ours_latency`` has been seen, with the roles decided then;
 :meth:`OurRoles.flush` releases the rest. The Transitory/Stationary ``state`` is not needed: each
@@ -69,18 +71,18 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
     def __init__(self, *, params: RoleParams = RoleParams()):
         self.p = params
         self.latency = max(0, params.ours_latency)
-        self.forget = max(params.ours_forget, self.latency + 1)
+        # A person unseen for the scores' horizon is forgotten (kept while frames are pending).
+        self.forget = max(params.ours_history, self.latency + 1)
         self.tracks: dict[int, TrackEvidence] = {}
         self.pairs: dict[tuple[int, int], deque] = {}  # (i, j), i < j -> deque of 0/1 flags
         self.together: dict[tuple[int, int], float] = {}  # decayed count of linked frames
         self.tally: dict[tuple[int, int], int] = {}  # linked frames, not decayed
         self.last_link: dict[tuple[int, int], int] = {}  # last frame the pair was linked
         self.near: dict[tuple[int, int], int] = {}  # frames within ours_near of each other
-        self._primary: int | None = None  # the group id carrying the roles (ours_role_groups = 1)
+        self._primary: int | None = None  # the group id carrying the roles
         self.roles: dict[int, str] = {}
         self.leaders: list[int] = []
         self.cameramen: set[int] = set()
-        self._challenge: dict[int, tuple[int, int]] = {}  # leader -> (challenger, consecutive wins)
         self._basis: dict[int, str] = {}  # leader -> the rule that made them leader
         self._basis_now = ""
         self._pending: deque[tuple[int, Detections, np.ndarray]] = deque()
@@ -113,7 +115,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
 
     def flush(self) -> list[tuple[int, Detections]]:
         """Release every held frame with the roles decided on all evidence seen."""
-        if self._pending and self.p.ours_front_final > 0:
+        if self._pending:
             self._final_leaders()
         out = [self._release(*item) for item in self._pending]
         self._pending.clear()
@@ -176,7 +178,6 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         for t in gone:
             del self.tracks[t]
             self.roles.pop(t, None)
-            self._challenge.pop(t, None)
             self._basis.pop(t, None)
         if gone:
             dead_people = set(gone)
@@ -205,8 +206,6 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         group_of: dict[int, int] = {}
         group_leader: dict[int, int] = {}
         groups = self.groups()
-        if self.p.ours_max_groups > 0:
-            groups = groups[:self.p.ours_max_groups]
         gids = self._name_groups(groups, frame)
         order = self._role_order(gids, groups)
         rank = 0
@@ -223,19 +222,20 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
             if leader is not None:
                 group_leader[gid] = leader
             # The paper's model (4.2) and the labels (PROTOCOL R5) have one guided group per
-            # video: the first ``ours_role_groups`` groups carry leader/member in ``roles``.
-            if rank < self.p.ours_role_groups:
+            # video: the first group carries leader/member in ``roles``; every group's own roles
+            # are in ``group_roles`` (groups.csv).
+            if rank == 0:
                 for t in core:
                     roles[t] = MEMBER
                 if leader is not None:
                     roles[leader] = LEADER
                     leaders.append(leader)
             rank += 1
-        if not group_leader and self.p.ours_role_groups > 0 and not (self.p.ours_lone_needs_no_group and rank):
+        if not group_leader and not rank:
             # Hard case (4.2): "the leader is the only person not occluded and the one
             # successfully identified"; a lone gesturer leads until the group shows up. Once a
             # group has formed (``rank``), its leader is among its people or nobody: someone
-            # standing apart is not leading it (``ours_lone_needs_no_group``).
+            # standing apart is not leading it.
             lone = self._gesturer([ev for t, ev in self.tracks.items() if t not in group_of])
             if lone is not None:
                 roles[lone] = LEADER

@@ -2,7 +2,7 @@
 and who in it is a cameraman (paper 6.4) rather than a follower.
 
 A part of :class:`groupleader.roles.ours.OurRoles`, which holds the state (``tracks``,
-``linked``, ``leaders``, ``_groups_seen``, ``_primary``).
+``linked``, ``leaders``, ``_groups_seen``).
 """
 
 from __future__ import annotations
@@ -136,7 +136,7 @@ class Grouping:
         # Judged only once everyone in the group has set off (the trailer is the last of all).
         waiting = any(self.tracks[t].onset is None for t in group)
         d = self.tracks[last[1]].early_velocity
-        if not waiting and len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_cam_trail_lag and d is not None:
+        if not waiting and len(known) >= 3 and last[0] - known[0][0] >= self.p.ours_velocity_frames and d is not None:
             # Last in line along the trailer's own early walking direction.
             proj = {t: float(self.tracks[t].foot @ d) for _, t in known}
             if proj[last[1]] == min(proj.values()):

@@ -10,14 +10,14 @@ from groupleader.core.params import CHOICES, _ranges, check_ranges
 
 _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 proximity:>=0 "
                  "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
-                 "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_forget:>=1 ours_velocity_frames:>=2 "
+                 "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
-                 "ours_speed_window:>=1 ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
-                 "ours_velocity_abs:>=0 ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
-                 "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_cam_trail_lag:>=0 ours_front_share:0..1 "
-                 "ours_gesture_floor:>=0 ours_gesture_min:>=0 ours_gesture_margin:>=0 ours_leader_hold:>=0 "
-                 "ours_max_groups:>=0 ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_final:>=0 ours_front_cone:>=0 ours_swap:>=0 ours_reclaim:>=0 ours_stale_link:>=0")
+                 "ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
+                 "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
+                 "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
+                 "ours_gesture_min:>=0 ours_gesture_margin:>=0 "
+                 "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
+                 "ours_front_cone:>=0 ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -70,11 +70,12 @@ class RoleParams:
     #: Hindsight: frame t is released once frame t + latency is seen, with roles decided on all
     #: evidence so far (paper 6.5: roles need "a while longer" of observation). 2 s at 25 fps.
     ours_latency: int = 50
-    #: Samples kept per person and horizon (frames) of the decayed scores: bounds memory.
+    #: Samples kept per person and horizon (frames) of the decayed scores: bounds memory. A person
+    #: unseen this many frames is forgotten (at least ``ours_latency`` + 1, so pending frames keep
+    #: their roles).
     ours_history: int = 150
-    #: A person unseen this many frames is forgotten (>= latency so pending frames keep roles).
-    ours_forget: int = 150
-    #: Velocity = least-squares slope of the box centre over this many frames; HOG boxes jitter
+    #: Velocity = least-squares slope of the box centre over this many frames (so is the early
+    #: speed after a walking onset, the cameraman's sprint of 6.4); HOG boxes jitter
     #: ~5 px, which a 12-frame fit brings under 0.6 px/frame (walking here: 1.6-2.6 px/frame).
     ours_velocity_frames: int = 12
     #: Moving = faster than this many heights/frame (0.8 px/frame for a 200 px person; a tour's
@@ -87,8 +88,6 @@ class RoleParams:
     ours_onset_rest: float = 0.06
     #: Two onsets within this many frames are simultaneous (the paper's Video 3: no initiator).
     ours_onset_tie: int = 3
-    #: Frames after onset over which the early speed is measured (the cameraman's sprint, 6.4).
-    ours_speed_window: int = 15
     #: Near: bottom-centre distance at most this many mean heights, about 1.5 m for 1.7 m people
     #: (Hall's personal distance ends at 1.2 m; annotations/PROTOCOL.md R1 uses 1.5 m).
     ours_near: float = 0.9
@@ -97,8 +96,8 @@ class RoleParams:
     ours_social: float = 1.25
     #: ... and box heights within this ratio (people at other depths are not together).
     ours_height_ratio: float = 1.4
-    #: Co-moving: velocity difference at most max(abs, rel x mean speed), heights/frame.
-    ours_velocity_abs: float = 0.004
+    #: Co-moving: velocity difference at most max(``ours_min_speed``, this x mean speed),
+    #: heights/frame (below walking speed a velocity is HOG's jitter, so that is the floor).
     ours_velocity_rel: float = 0.6  # tuned: 0.35 splits the PETS file (7 fps, noisy velocities)
     #: Pair affinity = share of the last this-many common frames the two were near and co-moving.
     ours_cohesion_window: int = 75
@@ -107,10 +106,10 @@ class RoleParams:
     ours_min_common: int = 8
     #: Cameraman rule (6.4), leading: onset before the group's others and an early speed this
     #: many times different from theirs ("starts moving earlier than the leader and even faster").
+    #: Trailing: onset ``ours_velocity_frames`` (0.5 s at 25 fps) or more after the leader's and
+    #: last in line (members here follow 4-9 frames after the guide; two onsets closer than one
+    #: velocity window are not told apart by the velocities they are measured with).
     ours_cam_speed_ratio: float = 1.25
-    #: Cameraman rule, trailing: onset this many frames after the leader's and last in line
-    #: (members here follow 4-9 frames after the guide; 12 frames = 0.5 s at 25 fps).
-    ours_cam_trail_lag: int = 12
     #: Front-most in the walking direction by at least this many heights (PROTOCOL.md R3: a
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
@@ -122,46 +121,24 @@ class RoleParams:
     #: abreast pair's of PETS09-S2L1 (1.1-1.9 while one of them looks ahead); tuning split,
     #: docs/notebook/2026-12-24-multi-group.md. 0: off.
     ours_front_cone: float = 2.0
-    #: Gesticulation (paper 3.1): box motion share above this floor counts, while standing still.
-    #: Three-frame differencing already thresholds noise away; a waving forearm changes only
-    #: 0.2-3% of a person's box (synthetic scenes), so the floor is 0.
-    ours_gesture_floor: float = 0.0
     #: The top gesturer leads a still group with at least this much summed share (decayed), and
     #: this many times the second's.
     ours_gesture_min: float = 0.02
     ours_gesture_margin: float = 2.0
-    #: Hysteresis: another candidate must win this many consecutive frames to take the lead.
-    ours_leader_hold: int = 25
-    #: Groups formed and named (group id, members, a leader where the evidence supports one),
-    #: largest first; 0 = no limit (real scenes hold several groups at once).
-    ours_max_groups: int = 0
-    #: Of those, the first this many carry leader/member in the ``roles`` column; the others'
-    #: people are non-members there (the paper's one guided group per video, 4.2, and the role
-    #: labels' rule R5) but keep their group id. Set it high to give every group its roles.
-    ours_role_groups: int = 1
-    #: Pair links with hysteresis (ours): a link forms at ``ours_affinity`` and breaks only below
-    #: this, so an affinity hovering at the threshold does not make groups flicker.
-    ours_affinity_off: float = 0.25
     #: Two clusters of people merge into one group when at least this share of their pairs
     #: seen together are linked (average linkage; 0 would chain them by any single link).
     ours_group_linkage: float = 0.5
     #: The group carrying the roles keeps them until another has been together this many
-    #: times as many frames per pair.
+    #: times as many frames per pair (hysteresis; without it the suite's --fast report split
+    #: loses 0.8, docs/notebook/2026-12-24-fewer-knobs.md).
     ours_primary_margin: float = 2.0
-    #: Front-most leader (R3) needs this many judged frames (1 s at 25 fps) ...
-    ours_front_chances: int = 25
-    #: ... and, once leader, keeps the candidacy while front-most on this share of them.
-    ours_front_keep: float = 0.45
     #: Identity (ours): a track id keeps its person while its box's foot stays within this many
     #: heights of where that person should be (last foot + velocity x frames since); a bigger
     #: jump is the greedy matcher taking another person's box.
     ours_jump: float = 0.6
     #: A new (or jumped) track id continues a person unseen for at most this many frames whose
     #: predicted foot is within ``ours_stitch`` heights: one person split into two track ids.
-    #: 25 (1 s at 25 fps). With ``ours_swap`` on, 20 keeps a trailer from taking over the
-    #: person of a leader who left that spot 21 frames before, but 22 is a cliff (benchmarks/
-    #: README.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast"), so both stay
-    #: at the values the rest was measured with.
+    #: 25 (1 s at 25 fps).
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
     #: A track id seen on the frame before whose foot is within ``ours_same_foot`` heights of
@@ -175,8 +152,6 @@ class RoleParams:
     #: first height mismatch is what undoes a wrong one. This replaces ``ours_recent_boxes`` (the
     #: median of the last 12 heights), which bought nothing once it was in (same note).
     ours_same_foot: float = 0.1
-    #: Off: every box is held to the person's median height (the behaviour before).
-    ours_foot_identity: bool = True
     #: A track id whose box would continue its person starts a new one when the box height
     #: differs from the person's median by more than this factor and the person's velocity over
     #: the last ``ours_velocity_frames`` frames points back against the one over the frames
@@ -185,28 +160,6 @@ class RoleParams:
     #: person who turns back keeps their height (ours: same section). 0: off.
     ours_turn_height: float = 1.25
     ours_turn_cos: float = -0.5
-    #: ... and, at one height, when a person lost within ``ours_stitch_gap`` frames is predicted
-    #: within this many heights of the box and walked the way the box now walks (cosine above
-    #: ``-ours_turn_cos``): two people crossing in one HOG box leave one track id, which the
-    #: tracker gives by position, not by person. The box is then that person's since she was
-    #: lost (boxes, unreleased frames and her front-most frames handed over). Ours: measured in
-    #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: TUD-Stadtmitte and PETS09-S3-MF1 with --fast";
-    #: 0.25-0.5 give the same tables (a lost walker there is predicted 0.15-0.16 heights off), and
-    #: above ``ours_stitch`` it cannot stitch. 0: off (default): it helps only with
-    #: ``ours_stitch_gap`` 18-20, next to a cliff at 22, and with the gap at 25 it is worse than
-    #: off (same section).
-    ours_swap: float = 0.0
-    #: A track id back from a gap (or new) whose box's foot lies within this many heights of
-    #: where a person seen on the frame before should be, while that person's own track id is
-    #: missing or its box lies further than this and twice as far, continues that person: at a
-    #: crossing the tracker gave her id to the other walker's box and her box to an id coming
-    #: back from a gap (ours: TUD-Stadtmitte's trailer and the passer-by 9, docs/notebook/2026-12-17-lab-notebook.md
-    #: "Role stability: every frame, one sequence at a time"). 0: off (default; see that section).
-    ours_reclaim: float = 0.0
-    #: A pair's frames before both have a velocity are not link evidence (ours: strangers
-    #: crossing near each other on a person's first frames were linked; docs/notebook/2026-12-17-lab-notebook.md
-    #: "Role stability: evidence only once walking directions are known").
-    ours_wait_velocity: bool = True
     #: Front-most is judged only on frames where at least this share of the group is in view
     #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
     #: by the detector says nothing about who leads; counting those frames made the second of
@@ -229,38 +182,11 @@ class RoleParams:
     #: few near frames are outweighed by the in-step frames further apart (ours: measured in
     #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: a file that stretches").
     ours_keep_apart: float = 2.0
-    #: Walking together means one depth (ours: a walker in the near lane of TUD-Campus was linked
-    #: to the far-lane pair; docs/notebook/2026-12-17-lab-notebook.md "Role stability: walkers in another lane").
-    #: True: co-moving compares the image velocities at the pair's mean height, the scale of
-    #: their gap, not each at its own (at one pace the image speed grows as 1/depth, so a nearer
-    #: walker has the far pair's speed in his own heights per frame, not in theirs); and two
-    #: walkers whose depth ratio, the geometric mean of their box-height ratio and image-speed
-    #: ratio (motion parallax), exceeds ``ours_height_ratio`` are not co-moving.
-    ours_one_depth: bool = True
-    #: When the video ends (the frames still held are released), a group with nobody leading
-    #: takes as leader the one person front-most (by ``ours_front_margin``) on at least
-    #: ``ours_front_share`` of the last ``ours_cohesion_window`` frames on which all its people
-    #: were seen, at least this many such frames, with nobody else front-most on any. A group
-    #: that forms in the last frames of a clip cannot gather the ``ours_front_chances`` a
-    #: running decision waits for, and the running rule counts only frames on which the group
-    #: already existed. 8 = ``ours_min_common``, the common frames a pair link needs (ours: on
-    #: TUD-Campus HOG finds the leader on under half of the frames and the group forms in the
-    #: clip's last 4-9 frames, with 12-22 common sightings in which he walks ahead; 4-12 give
-    #: the same tables; docs/notebook/2026-12-17-lab-notebook.md "Role stability: TUD-Campus under a resize").
-    #: 0: off.
-    ours_front_final: int = 8
-    #: A lone gesturer (the hard case of 4.2: only the leader detected) leads only while no
-    #: group has formed. Once a group of two or more carries the roles, someone standing apart
-    #: from it cannot be its leader, even while it has none yet (ours: TUD-Stadtmitte at every
-    #: second frame named the man standing at the shop window leader of the walking couple's
-    #: frames; docs/notebook/2026-12-17-lab-notebook.md "Role stability: every second frame"). False: the lone
-    #: gesturer leads whenever no group has a leader.
-    ours_lone_needs_no_group: bool = True
     #: A link to a person unseen for more than this many frames stops joining groups once
     #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
     #: one and nearer to where the person was last seen. A pair is judged only on frames where
     #: both are seen, so without it a stranger who walked beside one of a pair for a few
-    #: seconds stays in their group for as long as HOG misses that one (``ours_forget``, 150
+    #: seconds stays in their group for as long as HOG misses that one (``ours_history``, 150
     #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
     #: frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
     #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
