@@ -268,7 +268,7 @@ def real_sequences(logics: list[str]) -> str:
         two = TrueGroups(one.groups + [frozenset(g) for g in SECOND_GROUPS.get(video.name, [])], one.path)
         for logic in logics:
             mode = "ours" if logic.startswith("ours") else logic
-            roles = RoleParams(mode=mode, ours_max_groups=99 if logic == "ours-links" else RoleParams().ours_max_groups)
+            roles = RoleParams(mode=mode)
             if video.state is not None:
                 roles = dataclasses.replace(roles, state=video.state)
             out = OUT / "real" / video.name / logic
@@ -426,7 +426,7 @@ def main(argv=None) -> None:
 
     for k, v in list(base.items()):
         base[k] = _coerce(v, getattr(RoleParams(), k))
-    ours_base = {"ours_max_groups": 99, **base}
+    ours_base = dict(base)
     if args.real:
         print(real_sequences(args.logics))
         return

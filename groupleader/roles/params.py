@@ -168,7 +168,7 @@ class RoleParams:
     ours_front_quorum: float = 0.67
     #: Two people standing within ``ours_social`` of each other count as linked on that frame
     #: (Hall's social distance: a group listening to its guide), as do people near each other
-    #: before their velocities are known (unless ``ours_wait_velocity``). False: those frames are no evidence either way, so
+    #: before their velocities are known. False: those frames are no evidence either way, so
     #: only walking together links; on surveillance trajectories
     #: strangers wait side by side (ours: measured in docs/notebook/2026-12-17-lab-notebook.md "Groups on
     #: trajectories: standing people and the person tracker on video").
