@@ -168,3 +168,6 @@ class FrameResult:
     #: The camera's estimated motion from the frame before (``motion.compensate``): (used, scale,
     #: rotation_deg, tx, ty, inliers) with used 1 when it was compensated; None when not estimated.
     camera: tuple[int, float, float, float, float, int] | None = None
+    #: The crops HOG scanned on this keyframe (``pipeline.detect_regions = people``): (x0, y0, x1,
+    #: y1) pixels, exclusive ends; () on a keyframe scanned whole; None on other frames.
+    regions: tuple[tuple[int, int, int, int], ...] | None = None

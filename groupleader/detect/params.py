@@ -19,7 +19,7 @@ _ranges("hog", "win_stride:>=1 padding:>=0 scale:>1 group_threshold:>=0 nms_over
 _ranges("detector", "ssd_input:>=32 ssd_score:0..1 ssd_nms_iou:(0..1] ssd_max_boxes:>=1 ssd_score_scale:>0 "
                     "ssd_min_scale:(0..1] ssd_max_scale:(0..1] ssd_aspect_ratios:>0 ssd_box_scales:>0 "
                     "union_iou:(0..1] auto_frames:>=1 auto_height:>=0")
-_ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 interp_crossing:0..1 interp_crossing_height:>=1 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
+_ranges("pipeline", "propagate_scale:(0..1] detect_every:>=1 interp_iou:0..1 interp_crossing:0..1 interp_crossing_height:>=1 region_full_every:>=1 region_speed:>=0 region_levels:>=0 region_max_share:(0..1] region_min_blob:>=0 hog_threads:>=0 decode_ahead:>=0 opencv_threads:>=0 lk_window:>=3 "
                     "lk_levels:>=0 lk_max_corners:>=1 lk_min_points:>=1 lk_fb_error:>=0 lk_scale_range:>0")
 
 CHOICES.update({'motion.deviation_mode': ('spatial', 'intensity'), 'motion.compensate': ('auto', 'on', 'off'), 'detector.kind': ('hog', 'ssd', 'union', 'auto'), 'detector.auto_close': ('hog', 'ssd', 'union'), 'detector.auto_far': ('hog', 'ssd', 'union')})
@@ -243,9 +243,30 @@ class PipelineParams:
     #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: --fast at crossings" (1.3: above the 1.04-1.11 of
     #: the crossing pairs looked at there, below the 1.78 of the box over two walkers it removes).
     interp_crossing_height: float = 1.3
-    #: Where HOG looks: ``frame`` (everywhere, the paper) or ``motion`` (the motion box of 4.1 grown
-    #: by one detection window; the whole frame on frames without a motion box).
+    #: Where HOG looks: ``frame`` (everywhere, the paper), ``motion`` (the motion box of 4.1 grown
+    #: by one detection window; the whole frame on frames without a motion box) or ``people``
+    #: (ours; a keyframe between full scans is scanned only around the last two keyframes' boxes,
+    #: the motion blobs they leave out and the borders: ``groupleader.detect.strategy_regions``).
+    #: ``people`` is not applied under the paper's role logic (the whole frame is scanned).
     detect_regions: str = "frame"
+    #: ``detect_regions = people``: every this-many-th keyframe is scanned whole (the first always),
+    #: so a person the regions missed is found within that many keyframes. Ours: 4 with
+    #: ``detect_every = 6`` is a full scan a second at 25 frames/s.
+    region_full_every: int = 4
+    #: ``people``: how far a person can walk between keyframes, in box heights a second (the box
+    #: grows by this times the seconds since on every side, besides the window). Ours: 1.5 heights
+    #: (2.6 m for a 1.75 m person) a second is above walking speed (about 0.8 heights a second).
+    region_speed: float = 1.5
+    #: ``people``: a person's crop is scanned on the pyramid levels within this many of the level
+    #: the person's box fills the window at (HOG's scale 1.1: two levels = 21 % taller or shorter
+    #: than at the keyframe before); border bands and motion blobs on every level. Ours.
+    region_levels: int = 2
+    #: ``people``: crops covering this share of the frame or more are a full scan instead (the
+    #: crops' pyramids would cost about as much). Ours.
+    region_max_share: float = 0.5
+    #: ``people``: a motion blob outside the regions gets a crop of its own from this share of the
+    #: detection window's area (smaller ones are noise). Ours: a tenth of the smallest person's window.
+    region_min_blob: float = 0.1
     #: Working resolution: frames whose longer side exceeds this (px) are reduced to it once, right
     #: after decode, and every output is mapped back to input pixels (``groupleader.detect.resolution``);
     #: 0 = off (full frames, as the paper). Ours: the paper's test videos are VGA-class, where its
@@ -283,7 +304,7 @@ class PipelineParams:
         check_ranges(self)  # detect_every, hog_threads, decode_ahead, opencv_threads among them
         if self.propagate not in ("lk", "interpolate", "hold", "none"):
             raise ValueError(f"pipeline.propagate must be lk, interpolate, hold or none, got {self.propagate!r}")
-        if self.detect_regions not in ("frame", "motion"):
-            raise ValueError(f"pipeline.detect_regions must be frame or motion, got {self.detect_regions!r}")
+        if self.detect_regions not in ("frame", "motion", "people"):
+            raise ValueError(f"pipeline.detect_regions must be frame, motion or people, got {self.detect_regions!r}")
         if self.max_side < 0:
             raise ValueError(f"pipeline.max_side must be >= 0 (0 = off), got {self.max_side}")

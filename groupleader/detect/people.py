@@ -159,20 +159,101 @@ class PeopleDetector:
         :meth:`detect`, so overlapping regions do not double-count anyone.
         """
         _check_image(image)
-        f = self._factor(image.shape[1])
-        win_w, win_h = self._window[0] / f, self._window[1] / f
         height, width = image.shape[:2]
-        boxes, scores = [np.zeros((0, 4))], [np.zeros(0)]
-        for region in regions:
-            x, y, w, h = (float(v) for v in region)
-            x0, y0 = max(0, int(np.floor(x - win_w))), max(0, int(np.floor(y - win_h)))
-            x1, y1 = min(width, int(np.ceil(x + w + win_w))), min(height, int(np.ceil(y + h + win_h)))
-            if x1 <= x0 or y1 <= y0:
-                continue
-            crop_xywh, crop_scores = self._raw(image[y0:y1, x0:x1], factor=f)
-            boxes.append(crop_xywh + np.array([x0, y0, 0.0, 0.0]))
-            scores.append(crop_scores)
-        return self._finish(np.concatenate(boxes), np.concatenate(scores))
+        return self.detect_crops(image, pad_regions(regions, self.window_px(width), (width, height)))
+
+    def window_px(self, width: int) -> tuple[float, float]:
+        """The detection window (w, h) in pixels of an image this wide (the window over the resize)."""
+        f = self._factor(width)
+        return self._window[0] / f, self._window[1] / f
+
+    def scan_cost(self, width: int, height: int, frame_width: int, levels: tuple[int, int] | None = None) -> int:
+        """HOG's work on a ``width`` x ``height`` crop of a frame ``frame_width`` wide, over the
+        pyramid levels it scans (``levels``: [first, end) of them, or all), in about 0.45 us of
+        CPU: 3 a block of each level image where a whole window fits plus 5 a window (HOG computes
+        each block once and shares it between the windows over it, so a small crop costs more per
+        window than a large one; measured on OpenCV 4.14, one thread: 1.4 us a block and 2.3 a
+        window), with the ring of one window stride that :meth:`detect_crops` adds around a crop."""
+        p = self.params
+        f = self._factor(frame_width)
+        w, h = int(round(width * f)), int(round(height * f))
+        first, end = (0, int(self._hog.nlevels)) if levels is None else levels
+        total, level = 0, 0
+        while level < min(end, int(self._hog.nlevels)):
+            s = p.scale ** level
+            lw, lh = int(round(w / s)), int(round(h / s))
+            if lw < self._window[0] or lh < self._window[1]:
+                break
+            if level >= max(self.min_level, first):
+                sx, sy = p.win_stride
+                blocks = (lw // sx + 1) * (lh // sy + 1)
+                windows = ((lw - self._window[0]) // sx + 3) * ((lh - self._window[1]) // sy + 3)
+                total += 3 * blocks + 5 * windows
+            level += 1
+        return total
+
+    def level_of(self, box_height: float, frame_width: int) -> float:
+        """The pyramid level (fractional) at which a person box this tall (image px) fills the window."""
+        window = box_height / self.params.box_fraction[1] * self._factor(frame_width)
+        return float(np.log(max(window, 1e-6) / self._window[1]) / np.log(self.params.scale))
+
+    def person_crop(self, box: Sequence[float], margin: float, spread: int, size: tuple[int, int]
+                    ) -> tuple[int, int, int, int, int, int]:
+        """Where to look for the person of ``box`` (x, y, w, h image px) again: the pyramid levels
+        within ``spread`` of the one their box fills the window at, and the crop (whole pixels,
+        exclusive ends, clipped to the (width, height) image) holding the window of the largest
+        of those levels around the box's centre moved by up to ``margin`` px, plus one window
+        stride there. Returns (x0, y0, x1, y1, first level, end level)."""
+        p = self.params
+        x, y, w, h = (float(v) for v in box)
+        width, height = size
+        level = self.level_of(h, width)
+        first, end = max(0, int(np.floor(level)) - spread), int(np.ceil(level)) + spread + 1
+        grow = p.scale ** (end - level)  # the window of the largest level scanned, over the box's own
+        stride = np.array(p.win_stride, float) * p.scale ** end / self._factor(width)
+        half_w = w / p.box_fraction[0] * grow / 2 + margin + stride[0]
+        half_h = h / p.box_fraction[1] * grow / 2 + margin + stride[1]
+        cx, cy = x + w / 2, y + h / 2
+        return (max(0, int(np.floor(cx - half_w))), max(0, int(np.floor(cy - half_h))),
+                min(width, int(np.ceil(cx + half_w))), min(height, int(np.ceil(cy + half_h))), first, end)
+
+    def detect_crops(self, image: np.ndarray, crops: Sequence[tuple[int, int, int, int]],
+                     levels: Sequence[tuple[int, int] | None] | None = None) -> Detections:
+        """People found by the windows of :meth:`detect`'s pyramid that lie inside the given crops
+        (x0, y0, x1, y1 in ``image`` pixels, exclusive ends), on the pyramid levels [first, end)
+        given for each (``levels``; None = all). Each such window gets the margin it gets in
+        :meth:`detect` (``LevelDetector.candidates_in``), so a person whose windows all lie in
+        the crops is found as :meth:`detect` finds them; a window in two crops counts once.
+        With mean-shift grouping (no level detector) each crop is scanned as an image of its own."""
+        _check_image(image)
+        f = self._factor(image.shape[1])
+        height, width = image.shape[:2]
+        if self._levels is None:
+            boxes, scores = [np.zeros((0, 4))], [np.zeros(0)]
+            for x0, y0, x1, y1 in crops:
+                if x1 > x0 and y1 > y0:
+                    crop_xywh, crop_scores = self._raw(image[y0:y1, x0:x1], factor=f)
+                    boxes.append(crop_xywh + np.array([x0, y0, 0.0, 0.0]))
+                    scores.append(crop_scores)
+            return self._finish(np.concatenate(boxes), np.concatenate(scores))
+        new_w, new_h = int(round(width * f)), int(round(height * f))
+        if new_w < self._window[0] or new_h < self._window[1]:
+            return Detections.empty()
+        resized = image if f == 1.0 else cv2.resize(image, (new_w, new_h), interpolation=cv2.INTER_LINEAR)
+        rx, ry = new_w / width, new_h / height
+        regions = []
+        for k, (x0, y0, x1, y1) in enumerate(crops):
+            first, end = (0, int(self._hog.nlevels)) if levels is None or levels[k] is None else levels[k]
+            # whole pixels of the resized frame, out to the frame's edge where the crop reaches it
+            regions.append((int(np.floor(x0 * rx)), int(np.floor(y0 * ry)),
+                            new_w if x1 >= width else int(np.ceil(x1 * rx)),
+                            new_h if y1 >= height else int(np.ceil(y1 * ry)),
+                            max(self.min_level, first), min(end, int(self._hog.nlevels))))
+        rects, weights = self._levels.detect_in(resized, regions)
+        if len(rects) == 0:
+            return self._finish(np.zeros((0, 4)), np.zeros(0))
+        ratio = np.array([width / new_w, height / new_h, width / new_w, height / new_h])
+        return self._finish(np.asarray(rects, dtype=float).reshape(-1, 4) * ratio, np.asarray(weights, dtype=float))
 
     def _factor(self, width: int) -> float:
         """Resize factor for a frame this wide: ``upscale``, capped so the result fits ``max_width``."""
@@ -181,7 +262,8 @@ class PeopleDetector:
             f = self.params.max_width / width
         return f
 
-    def _raw(self, image: np.ndarray, *, factor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def _raw(self, image: np.ndarray, *, factor: float | None = None, levels: tuple[int, int] | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
         """OpenCV's detections (windows after its grouping) in ``image`` pixels, before our NMS."""
         _check_image(image)
         p = self.params
@@ -193,7 +275,9 @@ class PeopleDetector:
         if f != 1.0:
             image = cv2.resize(image, (new_w, new_h), interpolation=cv2.INTER_LINEAR)
         if self._levels is not None:
-            rects, weights = self._levels.detect(image, levels=range(self.min_level, int(self._hog.nlevels)))
+            first, end = (0, int(self._hog.nlevels)) if levels is None else levels
+            rects, weights = self._levels.detect(image, levels=range(max(self.min_level, first),
+                                                                     min(end, int(self._hog.nlevels))))
         else:
             rects, weights = self._hog.detectMultiScale(
                 image,
@@ -230,6 +314,21 @@ class PeopleDetector:
             ]
         )
         return Detections(shrunk.reshape(-1, 4), scores)
+
+
+def pad_regions(regions: Sequence[Sequence[float]], window: tuple[float, float], size: tuple[int, int]
+                ) -> list[tuple[int, int, int, int]]:
+    """Each (x, y, w, h) region grown by one detection window (w, h px) on every side and clipped to
+    the (width, height) image, as (x0, y0, x1, y1) whole pixels with exclusive ends; empty ones dropped."""
+    width, height = size
+    crops = []
+    for region in regions:
+        x, y, w, h = (float(v) for v in region)
+        x0, y0 = max(0, int(np.floor(x - window[0]))), max(0, int(np.floor(y - window[1])))
+        x1, y1 = min(width, int(np.ceil(x + w + window[0]))), min(height, int(np.ceil(y + h + window[1])))
+        if x1 > x0 and y1 > y0:
+            crops.append((x0, y0, x1, y1))
+    return crops
 
 
 def _check_image(image: np.ndarray) -> None:

@@ -164,3 +164,104 @@ class LevelDetector:
         rects, weights, _ = self.candidates(image, levels)
         rects, weights = group_rectangles(rects, weights, threshold=self.group_threshold)
         return clip_rectangles(rects, weights, (image.shape[1], image.shape[0]))
+
+    def candidates_in(self, image: np.ndarray, regions: Sequence[tuple[int, int, int, int, int, int]]
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`candidates`, but only the windows that lie inside ``regions``: (x0, y0, x1, y1,
+        first level, end level) in ``image`` px, exclusive ends. Each window is one the whole
+        image's pyramid scores, on the same pixels, so its margin is the one :meth:`candidates`
+        gives it (the level image is built whole, and each region is cut from it on the window
+        grid, with the border HOG's padding would add and one window position beyond on every
+        side, so the gradients at its edge see their true neighbours); a window in two regions
+        is scored once. The hits come level by level, in grid order within each part."""
+        scales = self.scales(image)
+        height, width = image.shape[:2]
+        sx, sy = self.win_stride
+        px = -(-self.padding[0] // sx) * sx  # OpenCV aligns the padding to the window stride
+        py = -(-self.padding[1] // sy) * sy
+        ww, wh = self.window
+        parts: dict[int, list[tuple[int, int, int, int]]] = {}  # level -> window index rects (j0, i0, j1, i1)
+        for x0, y0, x1, y1, first, end in regions:
+            for k in range(max(0, first), min(end, len(scales))):
+                s = scales[k]
+                lw, lh = int(round(width / s)), int(round(height / s))
+                jmax, imax = (lw + 2 * px - ww) // sx, (lh + 2 * py - wh) // sy
+                # window j's left edge is at -px + j * sx in the level image; a region at the
+                # image's edge takes the windows reaching into HOG's padding there too
+                j0 = 0 if x0 <= 0 else max(0, int(np.ceil((x0 / s + px) / sx)))
+                j1 = jmax if x1 >= width else min(jmax, int(np.floor((x1 / s - ww + px) / sx)))
+                i0 = 0 if y0 <= 0 else max(0, int(np.ceil((y0 / s + py) / sy)))
+                i1 = imax if y1 >= height else min(imax, int(np.floor((y1 / s - wh + py) / sy)))
+                if j1 >= j0 and i1 >= i0:
+                    parts.setdefault(k, []).append((j0, i0, j1, i1))
+        jobs = [(k, rect) for k in sorted(parts) for rect in _disjoint(parts[k])]
+        levels: dict[int, np.ndarray] = {}
+
+        def padded(k: int) -> np.ndarray:
+            # Built once per level (dict assignment is atomic; two threads may build it twice).
+            if k not in levels:
+                s = scales[k]
+                size = (int(round(width / s)), int(round(height / s)))
+                level = image if size == (width, height) else cv2.resize(image, size, interpolation=cv2.INTER_LINEAR_EXACT)
+                # HOG's own padding reflects the border (101); one stride more for the extra windows
+                levels[k] = cv2.copyMakeBorder(level, py + sy, py + sy, px + sx, px + sx, cv2.BORDER_REFLECT_101)
+            return levels[k]
+
+        def one(job):
+            k, (j0, i0, j1, i1) = job
+            s = scales[k]
+            # windows j0 - 1 .. j1 + 1: window j's left edge is at j * sx in the padded image
+            part = padded(k)[i0 * sy:(i1 + 2) * sy + wh, j0 * sx:(j1 + 2) * sx + ww]
+            found, margins = self.hog.detect(part, hitThreshold=self.hit_threshold, winStride=self.win_stride,
+                                             padding=(0, 0))
+            found = np.asarray(found, dtype=int).reshape(-1, 2)
+            margins = np.asarray(margins, float).reshape(-1)
+            j, i = found[:, 0] // sx + j0 - 1, found[:, 1] // sy + i0 - 1
+            inside = (j >= j0) & (j <= j1) & (i >= i0) & (i <= i1)  # the extra ring is only for gradients
+            at = np.column_stack([j[inside] * sx - px, i[inside] * sy - py]).astype(float)
+            rects = np.column_stack([np.rint(at * s), np.full((len(at), 2), np.rint(np.array(self.window) * s))])
+            return rects.astype(np.int64).reshape(-1, 4), margins[inside], np.full(len(at), k)
+
+        for k in sorted(parts):  # the level images first, in this thread: the jobs only read them
+            padded(k)
+        out = list(self._pool.map(one, jobs)) if self._pool is not None else [one(job) for job in jobs]
+        if not out:
+            return np.zeros((0, 4), np.int64), np.zeros(0), np.zeros(0, int)
+        return tuple(np.concatenate(column) for column in zip(*out))  # type: ignore[return-value]
+
+    def detect_in(self, image: np.ndarray, regions) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`detect` on the windows inside ``regions`` only (:meth:`candidates_in`)."""
+        rects, weights, _ = self.candidates_in(image, regions)
+        rects, weights = group_rectangles(rects, weights, threshold=self.group_threshold)
+        return clip_rectangles(rects, weights, (image.shape[1], image.shape[0]))
+
+
+def _disjoint(rects: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
+    """Index rects (j0, i0, j1, i1, inclusive) cut into rects that share no window and cover the
+    same windows (each rect less the ones before it), so no window is scored twice and no window
+    outside them is added; in sorted order, so the result depends on the set only."""
+    out: list[tuple[int, int, int, int]] = []
+    for rect in sorted(set(rects)):
+        pieces = [rect]
+        for other in out:
+            pieces = [q for p in pieces for q in _less(p, other)]
+        out += pieces
+    return out
+
+
+def _less(p: tuple[int, int, int, int], e: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
+    """Index rect ``p`` less ``e``: up to four rects (above, below, left, right of ``e``)."""
+    j0, i0, j1, i1 = p
+    if j1 < e[0] or e[2] < j0 or i1 < e[1] or e[3] < i0:
+        return [p]
+    out = []
+    if i0 < e[1]:
+        out.append((j0, i0, j1, e[1] - 1))
+    if e[3] < i1:
+        out.append((j0, e[3] + 1, j1, i1))
+    top, bottom = max(i0, e[1]), min(i1, e[3])
+    if j0 < e[0]:
+        out.append((j0, top, e[0] - 1, bottom))
+    if e[2] < j1:
+        out.append((e[2] + 1, top, j1, bottom))
+    return out

@@ -108,6 +108,10 @@ def to_input_pixels(result: FrameResult) -> FrameResult:
     camera = result.camera
     if camera is not None:  # the same motion in input pixels: only its shift scales
         camera = (camera[0], camera[1], camera[2], camera[3] * sx, camera[4] * sy, camera[5])
+    regions = result.regions
+    if regions is not None:  # whole input pixels, still covering what was scanned
+        regions = tuple((int(np.floor(x0 * sx)), int(np.floor(y0 * sy)), int(np.ceil(x1 * sx)), int(np.ceil(y1 * sy)))
+                        for x0, y0, x1, y1 in regions)
     return dataclasses.replace(result, motion=motion, detections=dets, history=history, leader=leader,
-                               camera=camera)
+                               camera=camera, regions=regions)
 

@@ -15,7 +15,9 @@ the previous frame's boxes after the pipeline has matched them.
   (``propagate = interpolate``; ``groupleader.detect.propagate.SegmentInterpolator``).
 
 Where HOG looks (the whole frame, or the motion box: ``detect_regions``) is :func:`hog_detect`,
-shared by all. HOG is stateless, so it may run on worker threads ahead of time; everything
+shared by all; ``detect_regions = people`` scans each keyframe only where people can be, with a
+full scan every few keyframes (``groupleader.detect.strategy_regions``), the keyframe's job then
+waiting for the keyframe before it. HOG is stateless, so it may run on worker threads ahead of time; everything
 stateful runs in the caller's thread, in frame order, so results do not depend on thread timing.
 """
 
@@ -34,6 +36,7 @@ from groupleader.core.types import Detections, Frame, MotionBox
 from groupleader.detect.params import PipelineParams
 from groupleader.detect.people import PeopleDetector
 from groupleader.detect.propagate import BoxPropagator, SegmentInterpolator
+from groupleader.detect.strategy_regions import KeyResult, RegionPlanner, Scan, ScanCounts
 
 Detect = Callable[[Frame, "MotionBox | None"], Detections]
 Released = Iterator[tuple["InFlight", Detections]]
@@ -48,6 +51,7 @@ class InFlight:
     mask: np.ndarray | None  # (H, W) uint8 motion mask, or None
     key: bool  # HOG runs on this frame; otherwise boxes come from the strategy
     future: Future | None = None
+    scan: Scan | None = None  # where HOG looked (``detect_regions = people``), once known
 
 
 def hog_detect(people: PeopleDetector, regions: str) -> Detect:
@@ -77,9 +81,13 @@ class Strategy:
     threads with enough frames in flight to keep every thread busy; subclasses say what the
     other frames get (``_settle``)."""
 
-    def __init__(self, *, params: PipelineParams, detect: Detect, clock=_no_clock):
+    def __init__(self, *, params: PipelineParams, detect: Detect, clock=_no_clock,
+                 planner: RegionPlanner | None = None):
         self.params = params
         self.detect = detect
+        self.planner = planner  # ``detect_regions = people``: keyframes scanned where people can be
+        self.chain: KeyResult | Future | None = None  # the last keyframe's result (or job) the next plan reads
+        self.counts = ScanCounts()
         self.clock = clock  # clock(stage name) -> context manager adding wall time to that stage
         self.executor = (ThreadPoolExecutor(params.hog_threads, thread_name_prefix="groupleader-hog")
                          if params.hog_threads else None)
@@ -92,7 +100,10 @@ class Strategy:
         item = InFlight(frame, box, mask, is_keyframe(self.position, self.params.detect_every))
         self.position += 1
         if item.key and self.executor is not None:
-            item.future = self.executor.submit(self.detect, frame, box)
+            if self.planner is not None:  # waits for the keyframe before on its thread
+                item.future = self.chain = self.executor.submit(self.planner.run, frame, mask, self.chain)
+            else:
+                item.future = self.executor.submit(self.detect, frame, box)
         self.pending.append(item)
         while len(self.pending) > self.lookahead:
             yield from self._settle(self.pending.popleft())
@@ -116,7 +127,15 @@ class Strategy:
     def hog(self, item: InFlight) -> Detections:
         """A keyframe's HOG boxes: from its worker thread, or computed here."""
         with self.clock("hog"):
-            return item.future.result() if item.future is not None else self.detect(item.frame, item.box)
+            if self.planner is None:
+                return item.future.result() if item.future is not None else self.detect(item.frame, item.box)
+            if item.future is not None:
+                result = item.future.result()
+            else:  # inline: keyframes settle in order, so the chain holds the keyframe before
+                result = self.chain = self.planner.run(item.frame, item.mask, self.chain)
+        item.scan = result.scan
+        self.counts.add(result.scan, result.whole)
+        return result.detections
 
     def _settle(self, item: InFlight) -> Released:
         raise NotImplementedError
@@ -193,13 +212,14 @@ class Interpolate(Strategy):
 def make_strategy(params: PipelineParams, *, people: PeopleDetector, clock=_no_clock) -> Strategy:
     """The strategy ``params`` asks for (``detect_every``, ``propagate``, ``detect_regions``)."""
     detect = hog_detect(people, params.detect_regions)
+    planner = RegionPlanner(people, params) if params.detect_regions == "people" else None
     if params.detect_every == 1:
         kind = EveryFrame
     elif params.propagate == "interpolate":
         kind = Interpolate
     else:
         kind = Propagate
-    return kind(params=params, detect=detect, clock=clock)
+    return kind(params=params, detect=detect, clock=clock, planner=planner)
 
 
 def is_keyframe(position: int, detect_every: int) -> bool:

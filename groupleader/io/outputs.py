@@ -51,6 +51,10 @@ GROUP_COLUMNS = ["frame", "group_id", "track_id", "role"]
 #: camera's estimated similarity from the frame before (x' = scale R(rotation) x + (tx, ty)), the
 #: corners that agreed with it, and whether the frame was compensated.
 CAMERA_COLUMNS = ["frame", "compensated", "scale", "rotation_deg", "tx", "ty", "inliers"]
+#: ``regions.csv``, written only when HOG scanned regions (``pipeline.detect_regions = people``):
+#: one row per crop of each keyframe, or one row with ``full`` 1 and no box for a keyframe scanned
+#: whole; for ``render``'s debug layer.
+REGION_COLUMNS = ["frame", "full", "x", "y", "w", "h"]
 #: ``source``: tracker / detection (a box) or lost / none (empty box, psr and heading fields).
 LEADER_COLUMNS = ["frame", "source", "track_id", "x", "y", "w", "h", "psr", "lost", "heading_dx", "heading_dy",
                   "magnitude"]
@@ -159,6 +163,7 @@ class RunWriter:
         self.frames = 0
         self._camera_rows: list[str] = []  # camera.csv, kept until close: written only if it moved
         self._camera_used = 0
+        self._region_rows: list[str] = []  # regions.csv, kept until close: written only if regions ran
         self._files = {}
         self._writers = {}
         self.failed: dict[str, str] = {}  # table -> "path: reason" of a write error
@@ -223,6 +228,9 @@ class RunWriter:
             used, scale, rot, tx, ty, inliers = result.camera
             self._camera_rows.append(f"{i},{int(used)},{scale:.5f},{rot:.4f},{tx:.3f},{ty:.3f},{int(inliers)}")
             self._camera_used += int(used)
+        if result.regions is not None:
+            self._region_rows += ([f"{i},0,{x0},{y0},{x1 - x0},{y1 - y0}" for x0, y0, x1, y1 in result.regions]
+                                  or [f"{i},1,,,,"])
         failure = None
         # Every table that still works gets this frame, so they all end on the same frame.
         for name in self.TABLES:
@@ -268,6 +276,15 @@ class RunWriter:
                 commit(handle, tmp, path)
             except OSError as exc:
                 self.failed["camera"] = f"{self.work_dir / 'camera.csv'}: {exc.strerror or exc}"
+        if any(row.split(",")[1] == "0" for row in self._region_rows):
+            try:
+                path = self.work_dir / "regions.csv"
+                tmp = path.with_name(path.name + ".partial")
+                handle = open(tmp, "w")
+                handle.write("\n".join([",".join(REGION_COLUMNS), *self._region_rows]) + "\n")
+                commit(handle, tmp, path)
+            except OSError as exc:
+                self.failed["regions"] = f"{self.work_dir / 'regions.csv'}: {exc.strerror or exc}"
         if self.failed:
             partial = True
             first = next(iter(self.failed.values()))

@@ -90,6 +90,10 @@ def frame_results(run_dir: str | Path, frames: list[int], *, source: str | Path 
     by_frame: dict[int, list[dict]] = {}
     for r in dets:
         by_frame.setdefault(int(r["frame"]), []).append(r)
+    scanned: dict[int, list[dict]] = {}  # regions.csv (``detect_regions = people``): keyframe -> crops
+    if (run_dir / "regions.csv").is_file():
+        for r in _rows(run_dir / "regions.csv"):
+            scanned.setdefault(int(r["frame"]), []).append(r)
     src = open_source(path, start=wanted[0], end=wanted[-1], topic=topic)
     images = {f.index: f for f in src if f.index in wanted}
     out = {}
@@ -97,8 +101,19 @@ def frame_results(run_dir: str | Path, frames: list[int], *, source: str | Path 
         if n not in images:
             raise InputError(path, f"frame {n} does not decode from the source")
         out[n] = FrameResult(images[n], _motion(motion.get(n)), _detections(by_frame.get(n, []), groups),
-                             _history(by_frame, n, max_missed), _leader(leader.get(n)))
+                             _history(by_frame, n, max_missed), _leader(leader.get(n)),
+                             regions=_regions(scanned, n))
     return [out[n] for n in frames]
+
+
+def _regions(scanned: dict[int, list[dict]], n: int) -> tuple | None:
+    """The crops of the last keyframe at or before frame ``n`` (() if scanned whole), or None."""
+    keys = [k for k in scanned if k <= n]
+    if not keys:
+        return None
+    rows = scanned[max(keys)]
+    return tuple((int(r["x"]), int(r["y"]), int(r["x"]) + int(r["w"]), int(r["y"]) + int(r["h"]))
+                 for r in rows if r["full"] == "0")
 
 
 def _detections(rows: list[dict], groups: dict[tuple[int, int], dict] | None = None) -> Detections:

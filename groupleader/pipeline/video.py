@@ -176,12 +176,15 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     waiting: dict[int, tuple[Frame, list]] = {}  # frames the role logic has not released yet
     motion_boxes: dict[int, object] = {}
     masks: dict[int, np.ndarray | None] = {}  # motion masks of those frames, for the leader's checks
+    scans: dict[int, tuple] = {}  # the crops HOG scanned on keyframes (``detect_regions = people``)
 
     def consume(released_by_strategy) -> Iterator[FrameResult]:
         """Matching and the role logic on each frame's boxes, in frame order; then the leader."""
         for item, dets in released_by_strategy:
             frame = item.frame
             motion_boxes[frame.index] = item.box
+            if item.scan is not None:
+                scans[frame.index] = () if item.scan.full else tuple(c[:4] for c in item.scan.crops)
             if leader is not None:
                 masks[frame.index] = item.mask
             with clock("matching"):
@@ -219,7 +222,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
             camera = None if step is None else (int(moved), step.scale, step.rotation_deg, float(step.affine[0, 2]),
                                                 float(step.affine[1, 2]), step.inliers)
             yield to_input_pixels(FrameResult(frame, motion_boxes.pop(index, None), dets, history, state,
-                                              camera=camera))
+                                              camera=camera, regions=scans.pop(index, None)))
 
     frames = iter(frames)
     if sched.max_side > 0:
@@ -228,6 +231,8 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
         frames, people = _choose_detector(frames, params, make_hog, clock, resolved)
     if (params.hog.auto_upscale or params.hog.auto_levels) and hasattr(people, "calibrate"):
         frames = _calibrate(frames, people, params, clock, resolved)
+    if sched.detect_regions == "people" and params.roles.mode == "paper":
+        sched = dataclasses.replace(sched, detect_regions="frame")  # the paper scans every frame whole
     strategy = make_strategy(sched, people=people, clock=clock)
     source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
     previous: Frame | None = None  # the frame whose motion box needs the next one
@@ -268,6 +273,8 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
         yield from finish(roles.flush())
     finally:
         strategy.close()
+        if resolved is not None and strategy.planner is not None:
+            resolved["detection_scans"] = strategy.counts.as_dict()
         close = getattr(source, "close", None)
         if close is not None:
             close()

@@ -39,6 +39,7 @@ ROLE_COLOURS = {
 }
 UNDECIDED_COLOUR = (200, 200, 200)
 MOTION_COLOUR = (0, 255, 255)
+REGION_COLOUR = (255, 0, 255)  # HOG's regions (debug layer): magenta, no role's colour
 HISTORY_COLOUR = (160, 32, 160)
 TRACKER_COLOUR = (255, 255, 0)
 #: Arrow length in px per px/frame of heading: a 25-frame interval's worth of motion.
@@ -123,6 +124,16 @@ def motion_layer(canvas: Canvas, result: FrameResult) -> None:
         canvas.rect(result.motion.as_xywh(), MOTION_COLOUR, 2)
 
 
+def regions_layer(canvas: Canvas, result: FrameResult) -> None:
+    """Debug layer (``pipeline.detect_regions = people``): the crops HOG scanned on the last
+    keyframe, thin; nothing drawn when it scanned the whole frame or regions were not used."""
+    if result.regions:
+        canvas.declare(LegendEntry("HOG region", REGION_COLOUR, "thin"))
+        for x0, y0, x1, y1 in result.regions:
+            x, y, w, h = x0, y0, x1 - x0 - 1, y1 - y0 - 1
+            cv2.rectangle(canvas.image, (x, y), (x + w, y + h), REGION_COLOUR, 1)
+
+
 def group_layer(canvas: Canvas, result: FrameResult) -> None:
     """One outline around each group's people, its colour fixed by the group id, labelled G<id>."""
     groups = group_outlines(result.detections)
@@ -172,7 +183,10 @@ def heading_layer(canvas: Canvas, result: FrameResult) -> None:
 
 
 #: Every annotated frame is these layers, in order; then the labels, then the legend.
-LAYERS: list[Layer] = [history_layer, motion_layer, group_layer, role_layer, tracker_layer, heading_layer]
+LAYERS: list[Layer] = [regions_layer, history_layer, motion_layer, group_layer, role_layer, tracker_layer, heading_layer]
+
+#: annotated.mp4 leaves the debug layer out (regions change on keyframes only: it would flicker).
+VIDEO_LAYERS: list[Layer] = [layer for layer in LAYERS if layer is not regions_layer]
 
 
 # --- label placement ------------------------------------------------------------------------
@@ -422,7 +436,7 @@ class VideoRenderer:
     def write(self, result: FrameResult) -> None:
         if self.error is not None:
             return
-        image = draw(result, caption=self.caption)
+        image = draw(result, caption=self.caption, layers=VIDEO_LAYERS)
         if self._writer is None:
             self._size = (image.shape[1], image.shape[0])
             self._writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, self._size)
