@@ -75,8 +75,10 @@ class CachedPeopleDetector(PeopleDetector):
     """:class:`PeopleDetector` whose :meth:`detect` results are memoised by frame content.
 
     ``store``: the class-level dict ``image key -> (xywh (N, 4), scores (N,))`` shared by every
-    instance; :func:`detector_cache` loads and saves it. Region detection and calibration are
-    not cached (the sweep uses neither) and run the real detector.
+    instance; :func:`detector_cache` loads and saves it. ``detect_crops`` (``pipeline.detect_regions
+    = people``) is memoised too, by frame content, crops and levels (its plan depends only on
+    earlier detections, so a rerun asks for the same crops); ``detect_regions`` (the motion box)
+    and calibration are not cached and run the real detector.
     """
 
     store: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -96,6 +98,17 @@ class CachedPeopleDetector(PeopleDetector):
         if got is None:
             CachedPeopleDetector.misses += 1
             dets = super().detect(image)
+            CachedPeopleDetector.store[key] = (dets.xywh.copy(), dets.scores.copy())
+            return dets
+        CachedPeopleDetector.hits += 1
+        return Detections(got[0].copy(), got[1].copy())
+
+    def detect_crops(self, image: np.ndarray, crops, levels=None) -> Detections:
+        key = f"{image_key(image)}@crops{[tuple(c) for c in crops]!r}@levels{levels!r}@{self.upscale!r}@{self.min_level}"
+        got = CachedPeopleDetector.store.get(key)
+        if got is None:
+            CachedPeopleDetector.misses += 1
+            dets = super().detect_crops(image, crops, levels)
             CachedPeopleDetector.store[key] = (dets.xywh.copy(), dets.scores.copy())
             return dets
         CachedPeopleDetector.hits += 1

@@ -105,17 +105,19 @@ class RegionPlanner:
         window = self.people.window_px(width)
         size = (width, height)
         crops: list[Crop] = []
+        reach: list[tuple[float, float, float, float]] = []  # the known people's boxes: their motion is explained
         for time_ns, boxes in previous.recent:
             seconds = max(0.0, (frame.time_ns - time_ns) / 1e9)
             for x, y, w, h in boxes:
                 m = p.region_speed * seconds * h  # how far the person can have walked since
                 crops.append(self.people.person_crop((x, y, w, h), m, p.region_levels, size))
+                reach.append((x, y, w, h))
         # Borders: a one-pixel line along each edge, grown by one window below (the narrowest
         # band in which a newcomer's whole window fits: it has one pyramid level).
         borders = [(0, 0, 1, height), (width - 1, 0, 1, height), (0, 0, width, 1), (0, height - 1, width, 1)]
         crops += [c + ALL_LEVELS for c in pad_regions(borders, window, size)]
         if mask is not None:
-            crops += [c + ALL_LEVELS for c in self._blobs(mask, crops, window)]
+            crops += self._blobs(mask, reach, window)
         cost = self._cost(width)
         crops = merge_crops(crops, cost)
         covered = np.zeros((height, width), bool)
@@ -144,20 +146,37 @@ class RegionPlanner:
         return Scan(True, ((0, 0, width, height) + ALL_LEVELS,), width * height,
                     self.people.scan_cost(width, height, width) if self.can_crop else 0)
 
-    def _blobs(self, mask: np.ndarray, crops: list[Crop], window: tuple[float, float]
-               ) -> list[tuple[int, int, int, int]]:
-        """Crops around the motion blobs outside ``crops``: connected parts of the mask's
-        uncovered pixels with at least ``region_min_blob`` of the window's area."""
-        free = mask.copy()
-        for x0, y0, x1, y1, _, _ in crops:
-            free[y0:y1, x0:x1] = 0
+    def _blobs(self, mask: np.ndarray, reach: list[tuple[float, float, float, float]], window: tuple[float, float]
+               ) -> list[Crop]:
+        """Crops around the motion no known person explains: the mask outside ``reach`` (the
+        known people's boxes), in 8 x 8 px cells (a moving person's mask comes in fragments),
+        each connected group of cells with at least ``region_min_blob`` of the window's area of
+        moving pixels, grown by its height on every side (its pixels may be a person's legs or
+        edge only; a person's window is about 0.5 x 1.25 of their height) and by one window, on
+        the levels of a person one to three times its height (``region_levels`` more each way)."""
+        free = (mask > 0).astype(np.uint8)
+        height, width = mask.shape[:2]
+        for x, y, w, h in reach:
+            free[max(0, int(y)):max(0, int(np.ceil(y + h))), max(0, int(x)):max(0, int(np.ceil(x + w)))] = 0
         if not free.any():
             return []
-        n, _, stats, _ = cv2.connectedComponentsWithStats((free > 0).astype(np.uint8), connectivity=8)
+        cell = 8
+        ch, cw = -(-height // cell), -(-width // cell)
+        padded = np.zeros((ch * cell, cw * cell), np.int32)
+        padded[:height, :width] = free
+        counts = padded.reshape(ch, cell, cw, cell).sum(axis=(1, 3))
+        n, labels, stats, _ = cv2.connectedComponentsWithStats((counts > 0).astype(np.uint8), connectivity=8)
+        moving = np.bincount(labels.ravel(), weights=counts.ravel(), minlength=n)
         least = self.params.region_min_blob * window[0] * window[1]
-        found = [tuple(int(v) for v in stats[i, :4]) for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= least]
-        height, width = mask.shape[:2]
-        return pad_regions(found, window, (width, height))
+        spread = self.params.region_levels
+        found = []
+        for i in range(1, n):
+            if moving[i] >= least:
+                x, y, w, h = (int(v) * cell for v in stats[i, :4])
+                levels = (max(0, int(np.floor(self.people.level_of(h, width))) - spread),
+                          int(np.ceil(self.people.level_of(3 * h, width))) + spread + 1)
+                found += [c + levels for c in pad_regions([(x - h, y - h, w + 2 * h, 3 * h)], window, (width, height))]
+        return found
 
     def run(self, frame: Frame, mask: np.ndarray | None, previous: KeyResult | Future | None) -> KeyResult:
         """Keyframe ``frame``'s boxes, after ``previous`` (its result, or its job's future)."""
