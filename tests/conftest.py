@@ -16,3 +16,14 @@ def shared_datasets() -> Path:
     if not SHARED.is_dir():
         pytest.skip(f"shared datasets not found at {SHARED}")
     return SHARED
+
+
+def write_transitory_clip(folder: Path, frames: int) -> Path:
+    """The synthetic ``transitory`` scene's first ``frames`` frames as PNGs in ``folder``."""
+    import cv2
+
+    from groupleader.synth.render import iter_scenario_frames
+
+    for k, image, _ in iter_scenario_frames("transitory", frames=frames):
+        cv2.imwrite(str(folder / f"frame_{k:04d}.png"), image)
+    return folder

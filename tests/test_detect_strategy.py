@@ -13,6 +13,7 @@ import os
 
 import cv2
 import pytest
+from conftest import write_transitory_clip
 
 from groupleader.pipeline.params import AnalyzeParams
 from groupleader.pipeline.video import analyze
@@ -39,12 +40,7 @@ CASES = [
 
 @pytest.fixture(scope="module")
 def clip(tmp_path_factory):
-    from groupleader.synth.render import iter_scenario_frames
-
-    folder = tmp_path_factory.mktemp("clip")
-    for k, image, _ in iter_scenario_frames("transitory", frames=12):
-        cv2.imwrite(str(folder / f"frame_{k:04d}.png"), image)
-    return folder
+    return write_transitory_clip(tmp_path_factory.mktemp("clip"), 12)
 
 
 def tables_hash(out) -> str:

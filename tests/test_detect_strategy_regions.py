@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import json
 
-import cv2
 import numpy as np
 import pytest
+from conftest import write_transitory_clip
 
 from groupleader.core.types import Detections, Frame, FrameResult
 from groupleader.detect.params import PipelineParams
@@ -133,7 +133,7 @@ def test_newcomer_at_the_border_is_inside_the_border_band():
 def test_a_newcomer_the_regions_miss_is_found_by_the_next_full_scan():
     known, newcomer = (100.0, 180.0, 40.0, 100.0), (480.0, 200.0, 40.0, 100.0)  # the newcomer stands still
     people = FakePeople([known])
-    planner = RegionPlanner(people, PipelineParams(region_full_every=3))
+    planner = RegionPlanner(people, PipelineParams(region_full_every=3, region_levels=2))
     result, found = None, []
     for k in range(6):
         if k == 1:  # appears in the middle of the frame, after the first full scan, making no motion
@@ -148,7 +148,8 @@ def test_a_newcomer_the_regions_miss_is_found_by_the_next_full_scan():
 def test_moving_pixels_outside_the_regions_get_a_crop_of_their_own():
     mask = np.zeros((H, W), np.uint8)
     mask[250:330, 500:530] = 255  # someone the last keyframes did not find, walking
-    scan = RegionPlanner(FakePeople(), PipelineParams()).plan(frame(0.24), mask, previous([(100.0, 100, 40, 100)]))
+    scan = RegionPlanner(FakePeople(), PipelineParams(region_levels=2)).plan(frame(0.24), mask,
+                                                                             previous([(100.0, 100, 40, 100)]))
     assert not scan.full
     assert any(contains(c, (500, 250, 30, 80)) for c in scan.crops)
     # and a speck of noise gets none
@@ -160,11 +161,11 @@ def test_moving_pixels_outside_the_regions_get_a_crop_of_their_own():
 
 def test_crowded_regions_become_a_full_scan():
     boxes = [(x, 150.0, 40.0, 100.0) for x in range(40, 600, 70)]  # a row of people across the frame
-    planner = RegionPlanner(FakePeople(), PipelineParams())
+    planner = RegionPlanner(FakePeople(), PipelineParams(region_levels=2))
     scan = planner.plan(frame(0.24), None, previous(boxes))
     share = scan.cost / planner.whole(frame(0.24)).cost
     assert not scan.full and 0.2 < share < 0.5  # their crops' levels: a third of a full scan's work
-    tight = RegionPlanner(FakePeople(), PipelineParams(region_max_share=share * 0.99))
+    tight = RegionPlanner(FakePeople(), PipelineParams(region_levels=2, region_max_share=share * 0.99))
     assert tight.plan(frame(0.24), None, previous(boxes)).full
 
 
@@ -191,12 +192,7 @@ def test_merge_crops_merges_only_when_it_saves_work():
 
 @pytest.fixture(scope="module")
 def clip(tmp_path_factory):
-    from groupleader.synth.render import iter_scenario_frames
-
-    folder = tmp_path_factory.mktemp("clip")
-    for k, image, _ in iter_scenario_frames("transitory", frames=24):
-        cv2.imwrite(str(folder / f"frame_{k:04d}.png"), image)
-    return folder
+    return write_transitory_clip(tmp_path_factory.mktemp("clip"), 24)
 
 
 FAST_REGIONS = {"pipeline.detect_every": 4, "pipeline.propagate": "interpolate", "pipeline.detect_regions": "people",

@@ -258,9 +258,11 @@ class PipelineParams:
     #: (2.6 m for a 1.75 m person) a second is above walking speed (about 0.8 heights a second).
     region_speed: float = 1.5
     #: ``people``: a person's crop is scanned on the pyramid levels within this many of the level
-    #: the person's box fills the window at (HOG's scale 1.1: two levels = 21 % taller or shorter
-    #: than at the keyframe before); border bands and motion blobs on every level. Ours.
-    region_levels: int = 2
+    #: the person's box fills the window at (HOG's scale 1.1: four levels = 46 % taller or 32 %
+    #: shorter than at the keyframe before). Ours: with 2, PETS09-S3MF1 lost its leader at a
+    #: keyframe where HOG's box of the same person was 3 levels smaller than 6 frames before
+    #: (docs/notebook/2026-12-24-regions.md).
+    region_levels: int = 4
     #: ``people``: crops covering this share of the frame or more are a full scan instead (the
     #: crops' pyramids would cost about as much). Ours.
     region_max_share: float = 0.5

@@ -160,7 +160,14 @@ class PeopleDetector:
         """
         _check_image(image)
         height, width = image.shape[:2]
-        return self.detect_crops(image, pad_regions(regions, self.window_px(width), (width, height)))
+        f = self._factor(width)
+        boxes, scores = [np.zeros((0, 4))], [np.zeros(0)]
+        # each crop an image of its own (its own pyramid), unlike :meth:`detect_crops`
+        for x0, y0, x1, y1 in pad_regions(regions, self.window_px(width), (width, height)):
+            crop_xywh, crop_scores = self._raw(image[y0:y1, x0:x1], factor=f)
+            boxes.append(crop_xywh + np.array([x0, y0, 0.0, 0.0]))
+            scores.append(crop_scores)
+        return self._finish(np.concatenate(boxes), np.concatenate(scores))
 
     def window_px(self, width: int) -> tuple[float, float]:
         """The detection window (w, h) in pixels of an image this wide (the window over the resize)."""

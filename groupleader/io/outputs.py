@@ -242,6 +242,17 @@ class RunWriter:
         if failure is not None:
             raise failure
 
+    def _small_table(self, name: str, columns: list[str], rows: list[str]) -> None:
+        """A table kept in memory until close (written only when it has something to say)."""
+        path = self.work_dir / f"{name}.csv"
+        try:
+            tmp = path.with_name(path.name + ".partial")
+            handle = open(tmp, "w")
+            handle.write("\n".join([",".join(columns), *rows]) + "\n")
+            commit(handle, tmp, path)
+        except OSError as exc:
+            self.failed[name] = f"{path}: {exc.strerror or exc}"
+
     def close(self, *, partial: bool = False, error: str | None = None, extra: dict | None = None) -> None:
         """Move the tables into place, write params.json (last, so its presence means done) with
         each table's hash, then let the new run replace the run folder.
@@ -268,23 +279,9 @@ class RunWriter:
                 final.unlink(missing_ok=True)
         self._files = {}
         if self._camera_used:
-            try:
-                path = self.work_dir / "camera.csv"
-                tmp = path.with_name(path.name + ".partial")
-                handle = open(tmp, "w")
-                handle.write("\n".join([",".join(CAMERA_COLUMNS), *self._camera_rows]) + "\n")
-                commit(handle, tmp, path)
-            except OSError as exc:
-                self.failed["camera"] = f"{self.work_dir / 'camera.csv'}: {exc.strerror or exc}"
+            self._small_table("camera", CAMERA_COLUMNS, self._camera_rows)
         if any(row.split(",")[1] == "0" for row in self._region_rows):
-            try:
-                path = self.work_dir / "regions.csv"
-                tmp = path.with_name(path.name + ".partial")
-                handle = open(tmp, "w")
-                handle.write("\n".join([",".join(REGION_COLUMNS), *self._region_rows]) + "\n")
-                commit(handle, tmp, path)
-            except OSError as exc:
-                self.failed["regions"] = f"{self.work_dir / 'regions.csv'}: {exc.strerror or exc}"
+            self._small_table("regions", REGION_COLUMNS, self._region_rows)
         if self.failed:
             partial = True
             first = next(iter(self.failed.values()))
