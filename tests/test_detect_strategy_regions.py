@@ -78,10 +78,11 @@ def frame(t_seconds: float, index: int = 1) -> Frame:
     return Frame(index, int(round(t_seconds * SECOND)), np.zeros((H, W, 3), np.uint8))
 
 
-def previous(boxes, t_seconds=0.0, since_full=0) -> KeyResult:
+def previous(boxes, since_full=0) -> KeyResult:
+    """A keyframe at frame 1 that found ``boxes``."""
     xywh = np.array(boxes, float).reshape(-1, 4)
     return KeyResult(Detections(xywh, np.ones(len(xywh))), Scan(True, ((0, 0, W, H),), W * H), since_full,
-                     ((int(t_seconds * SECOND), xywh),))
+                     ((1, xywh),))
 
 
 def window_around(box):
@@ -97,7 +98,7 @@ def test_predicted_region_contains_a_box_moving_at_known_speed(speed, direction)
     dt = 6 / 25  # the next keyframe with detect_every 6 at 25 frames/s
     moved = (box[0] + direction[0] * speed * dt * box[3], box[1] + direction[1] * speed * dt * box[3], 40.0, 100.0)
     planner = RegionPlanner(FakePeople(), PipelineParams())
-    scan = planner.plan(frame(dt), None, previous([box]))
+    scan = planner.plan(frame(dt, 7), None, previous([box]))
     assert not scan.full
     x, y, w, h = window_around(moved)
     assert any(contains(c, (x, y, w, h)) for c in scan.crops)
@@ -105,20 +106,22 @@ def test_predicted_region_contains_a_box_moving_at_known_speed(speed, direction)
     assert scan.cost < 0.25 * planner.whole(frame(dt)).cost
 
 
-def test_region_grows_with_the_time_between_keyframes_not_the_frame_count():
+def test_region_grows_with_the_frames_between_keyframes_not_the_declared_rate():
     box = (300.0, 180.0, 40.0, 100.0)
     planner = RegionPlanner(FakePeople(), PipelineParams())
-    near = planner.plan(frame(0.1), None, previous([box]))
-    far = planner.plan(frame(0.5), None, previous([box]))
+    near = planner.plan(frame(0.1, 4), None, previous([box]))
+    far = planner.plan(frame(0.5, 14), None, previous([box]))
     middle = [c for c in near.crops if contains(c, box)][0], [c for c in far.crops if contains(c, box)][0]
     width = [c[2] - c[0] for c in middle]
-    # 1.5 heights a second over 0.4 s more: 60 px more on each side
-    assert width[1] - width[0] == pytest.approx(2 * 1.5 * 0.4 * 100, abs=2)
+    # 0.06 heights a frame over 10 frames more: 60 px more on each side
+    assert width[1] - width[0] == pytest.approx(2 * 0.06 * 10 * 100, abs=2)
+    # the same frames at another declared rate: the same crops
+    assert planner.plan(frame(0.9, 14), None, previous([box])) == far
 
 
 def test_newcomer_at_the_border_is_inside_the_border_band():
     planner = RegionPlanner(FakePeople(), PipelineParams())
-    scan = planner.plan(frame(0.24), None, previous([(300.0, 180.0, 40.0, 100.0)]))
+    scan = planner.plan(frame(0.24, 7), None, previous([(300.0, 180.0, 40.0, 100.0)]))
     # a small person just inside each border: the window HOG needs lies inside a band
     for box in [(1.0, 200.0, 28.0, 68.0), (W - 30.0, 150.0, 28.0, 68.0), (300.0, 1.0, 28.0, 68.0),
                 (100.0, H - 75.0, 28.0, 68.0)]:
@@ -148,25 +151,25 @@ def test_a_newcomer_the_regions_miss_is_found_by_the_next_full_scan():
 def test_moving_pixels_outside_the_regions_get_a_crop_of_their_own():
     mask = np.zeros((H, W), np.uint8)
     mask[250:330, 500:530] = 255  # someone the last keyframes did not find, walking
-    scan = RegionPlanner(FakePeople(), PipelineParams(region_levels=2)).plan(frame(0.24), mask,
+    scan = RegionPlanner(FakePeople(), PipelineParams(region_levels=2)).plan(frame(0.24, 7), mask,
                                                                              previous([(100.0, 100, 40, 100)]))
     assert not scan.full
     assert any(contains(c, (500, 250, 30, 80)) for c in scan.crops)
     # and a speck of noise gets none
     speck = np.zeros((H, W), np.uint8)
     speck[300:303, 400:403] = 255
-    quiet = RegionPlanner(FakePeople(), PipelineParams()).plan(frame(0.24), speck, previous([(100.0, 100, 40, 100)]))
+    quiet = RegionPlanner(FakePeople(), PipelineParams()).plan(frame(0.24, 7), speck, previous([(100.0, 100, 40, 100)]))
     assert not any(contains(c, (400, 300, 3, 3)) for c in quiet.crops)
 
 
 def test_crowded_regions_become_a_full_scan():
     boxes = [(x, 150.0, 40.0, 100.0) for x in range(40, 600, 70)]  # a row of people across the frame
     planner = RegionPlanner(FakePeople(), PipelineParams(region_levels=2))
-    scan = planner.plan(frame(0.24), None, previous(boxes))
-    share = scan.cost / planner.whole(frame(0.24)).cost
+    scan = planner.plan(frame(0.24, 7), None, previous(boxes))
+    share = scan.cost / planner.whole(frame(0.24, 7)).cost
     assert not scan.full and 0.2 < share < 0.5  # their crops' levels: a third of a full scan's work
     tight = RegionPlanner(FakePeople(), PipelineParams(region_levels=2, region_max_share=share * 0.99))
-    assert tight.plan(frame(0.24), None, previous(boxes)).full
+    assert tight.plan(frame(0.24, 7), None, previous(boxes)).full
 
 
 def test_first_keyframe_and_every_nth_are_full():

@@ -253,10 +253,12 @@ class PipelineParams:
     #: so a person the regions missed is found within that many keyframes. Ours: 4 with
     #: ``detect_every = 6`` is a full scan a second at 25 frames/s.
     region_full_every: int = 4
-    #: ``people``: how far a person can walk between keyframes, in box heights a second (the box
-    #: grows by this times the seconds since on every side, besides the window). Ours: 1.5 heights
-    #: (2.6 m for a 1.75 m person) a second is above walking speed (about 0.8 heights a second).
-    region_speed: float = 1.5
+    #: ``people``: how far a person can walk between keyframes, in box heights a frame (the box
+    #: grows by this times the frames since on every side, besides the window). Per frame, not per
+    #: second: the same frames declared at another rate give the same regions. Ours: 0.06 is 1.5
+    #: heights (2.6 m for a 1.75 m person) a second at 25 frames/s, above walking speed (about
+    #: 0.8 heights a second).
+    region_speed: float = 0.06
     #: ``people``: a person's crop is scanned on the pyramid levels within this many of the level
     #: the person's box fills the window at (HOG's scale 1.1: four levels = 46 % taller or 32 %
     #: shorter than at the keyframe before). Ours: with 2, PETS09-S3MF1 lost its leader at a

@@ -3,8 +3,8 @@ keyframe HOG scans only where people can be, with a full scan every few keyframe
 
 HOG's cost grows with the pixels it scans. Between two full scans a keyframe needs the detector
 only (1) around each box of the last two keyframes, grown by how far a person can walk since
-(``region_speed`` heights a second, from the frames' time stamps, so the regions do not depend on
-the frame rate), (2) around the motion blobs (4.1's mask of this frame) that those regions leave
+(``region_speed`` heights a frame: what the pixels show, so a frame rate declared otherwise does
+not change the regions), (2) around the motion blobs (4.1's mask of this frame) that those regions leave
 out, and (3) along the four borders, where newcomers enter. Every region is grown by one
 detection window so a person at its edge still fits a window (as the ``motion`` regions are),
 a person's crop is scanned only on the pyramid levels within ``region_levels`` of the person's
@@ -55,7 +55,7 @@ class KeyResult:
     detections: Detections
     scan: Scan
     since_full: int  # keyframes since the last full scan (0: this one was full)
-    recent: tuple[tuple[int, np.ndarray], ...]  # (time_ns, (N, 4) boxes) of this and the keyframe before
+    recent: tuple[tuple[int, np.ndarray], ...]  # (frame number, (N, 4) boxes) of this and the keyframe before
     whole: Scan | None = None  # what a full scan of this keyframe is (for the counts)
 
 
@@ -106,10 +106,10 @@ class RegionPlanner:
         size = (width, height)
         crops: list[Crop] = []
         reach: list[tuple[float, float, float, float]] = []  # the known people's boxes: their motion is explained
-        for time_ns, boxes in previous.recent:
-            seconds = max(0.0, (frame.time_ns - time_ns) / 1e9)
+        for index, boxes in previous.recent:
+            frames = max(0, frame.index - index)
             for x, y, w, h in boxes:
-                m = p.region_speed * seconds * h  # how far the person can have walked since
+                m = p.region_speed * frames * h  # how far the person can have walked since
                 crops.append(self.people.person_crop((x, y, w, h), m, p.region_levels, size))
                 reach.append((x, y, w, h))
         # Borders: a one-pixel line along each edge, grown by one window below (the narrowest
@@ -188,7 +188,7 @@ class RegionPlanner:
         else:
             dets = self.people.detect_crops(frame.image, [c[:4] for c in scan.crops], [c[4:] for c in scan.crops])
         since = 0 if scan.full else previous.since_full + 1
-        recent = ((frame.time_ns, dets.xywh.copy()),) + (previous.recent[:1] if previous is not None else ())
+        recent = ((frame.index, dets.xywh.copy()),) + (previous.recent[:1] if previous is not None else ())
         return KeyResult(dets, scan, since, recent, self.whole(frame))
 
 
