@@ -116,6 +116,10 @@ def test_noisy_frames_open_the_gate_and_hog_reads_the_blurred_frame(scene):
     expected = PeopleDetector().detect(denoise(images[0], blur))
     found = people.detect(images[0])
     assert np.array_equal(found.xywh, expected.xywh) and np.array_equal(found.scores, expected.scores)
+    # region scans read the same blurred frame: a crop of the whole frame finds what detect finds
+    h, w = images[0].shape[:2]
+    cropped = people.detect_crops(images[0], [(0, 0, w, h)])
+    assert np.array_equal(cropped.xywh, expected.xywh) and np.array_equal(cropped.scores, expected.scores)
 
 
 def test_denoise_is_a_frozen_choice():
