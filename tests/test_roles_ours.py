@@ -143,11 +143,11 @@ def test_pair_abreast_has_no_leader():
 def test_pair_abreast_askew_has_no_leader_a_file_has_one():
     # A pair abreast whose line is askew of the heading: the right one 70 px (0.35 heights, past
     # ours_front_margin) ahead along the walk and 60 px (0.3 heights) beside. The lead is 1.2x the
-    # sideways offset, under ours_front_cone = 2: beside, not behind, so no leader (PROTOCOL R4).
+    # sideways offset, under ours_primary_margin = 2: beside, not behind, so no leader (PROTOCOL R4).
     # Without the cone rule the one ahead was named leader.
     askew = {1: person(200, 440, moves=((5, 100, 1.8),)), 2: person(270, 500, moves=((5, 100, 1.8),))}
     assert roles_on(run(askew, 100), 60) == {1: MEMBER, 2: MEMBER}
-    off = dataclasses.replace(RoleParams(mode="ours"), ours_front_cone=0.0)
+    off = dataclasses.replace(RoleParams(mode="ours"), ours_primary_margin=0.0)
     assert roles_on(run(askew, 100, params=off), 60) == {1: MEMBER, 2: LEADER}
     # A file: 110 px (0.55 heights) ahead and 20 px (0.1) beside: behind, so the front one leads.
     file = {1: person(200, 440, moves=((5, 100, 1.8),)), 2: person(310, 460, moves=((5, 100, 1.8),))}
@@ -313,7 +313,7 @@ REMOVED_OURS_FIELDS = ("ours_forget", "ours_velocity_abs", "ours_gesture_floor",
                        "ours_reclaim", "ours_role_groups", "ours_front_final", "ours_foot_identity",
                        "ours_front_chances", "ours_front_keep", "ours_affinity_off",
                        "ours_leader_hold", "ours_wait_velocity", "ours_one_depth", "ours_lone_needs_no_group",
-                       "ours_cam_trail_lag", "ours_speed_window")
+                       "ours_cam_trail_lag", "ours_speed_window", "ours_front_cone", "ours_gesture_margin")
 
 
 def test_removed_ours_fields_are_unknown_parameters():

@@ -32,7 +32,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   in front in the walking direction by ``ours_front_margin`` heights on ``ours_front_share`` of
   the group's judged frames (at least ``ours_min_common``, on frames with ``ours_front_quorum``
   of the group in view); else, for a standing group, the one who gesticulates the most (3.1),
-  by ``ours_gesture_margin``. Nobody qualifies (a pair abreast): no leader, all members. An
+  by ``ours_primary_margin``. Nobody qualifies (a pair abreast): no leader, all members. An
   initiator is not dropped for nobody, and a leader who walks ahead out of range stays with the
   group he led for ``ours_cohesion_window`` frames. When the video ends, a group still without
   a leader takes the one person front-most, looking back, on its people's common sightings of

@@ -101,14 +101,12 @@ class LeaderChoice:
     def _behind(self, front: np.ndarray, second: np.ndarray, d: np.ndarray) -> bool:
         """Whether the runner-up (foot ``second``) walks behind the front-most person (foot
         ``front``), not beside them: along the two's own heading ``d`` the lead is at least
-        ``ours_front_cone`` times the sideways offset. A pair abreast whose line is a little
+        ``ours_primary_margin`` times the sideways offset. A pair abreast whose line is a little
         askew of their heading shows one of them "in front" by a margin as large as the
         sideways gap; that is no leader (annotations/PROTOCOL.md R4)."""
-        if self.p.ours_front_cone <= 0:
-            return True
         gap = front - second
         lead, side = float(gap @ d), abs(float(gap @ np.array((-d[1], d[0]))))
-        return lead >= self.p.ours_front_cone * side
+        return lead >= self.p.ours_primary_margin * side
 
     def _incumbent(self, gid: int, core: list[int]) -> int | None:
         """The group's leader so far: its own, else a leader of the last decision now in it."""
@@ -145,7 +143,7 @@ class LeaderChoice:
         if not gest:
             return None
         top, second = gest[0][0], (gest[1][0] if len(gest) > 1 else 0.0)
-        if top >= self.p.ours_gesture_min and top >= self.p.ours_gesture_margin * second:
+        if top >= self.p.ours_gesture_min and top >= self.p.ours_primary_margin * second:
             return gest[0][1]
         return None
 

@@ -15,9 +15,9 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
-                 "ours_gesture_min:>=0 ours_gesture_margin:>=0 "
+                 "ours_gesture_min:>=0 ours_primary_margin:>=0 "
                  "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_cone:>=0 ours_stale_link:>=0")
+                 "ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -114,23 +114,25 @@ class RoleParams:
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
     ours_front_share: float = 0.6
-    #: ... and only while the runner-up walks behind, not beside: along the two's own heading
-    #: the lead is at least this many times their sideways offset (PROTOCOL.md R4: a pair
-    #: abreast has no leader). 2 (a 27 degree cone behind the leader) lies between the labelled
-    #: leaders' median ratios on the GT boxes of the four real sequences (3.6-6.7) and the
-    #: abreast pair's of PETS09-S2L1 (1.1-1.9 while one of them looks ahead); tuning split,
-    #: docs/notebook/2026-12-24-multi-group.md. 0: off.
-    ours_front_cone: float = 2.0
+    #: ... and only while the runner-up walks behind, not beside (``ours_primary_margin``).
     #: The top gesturer leads a still group with at least this much summed share (decayed), and
-    #: this many times the second's.
+    #: ``ours_primary_margin`` times the second's.
     ours_gesture_min: float = 0.02
-    ours_gesture_margin: float = 2.0
     #: Two clusters of people merge into one group when at least this share of their pairs
     #: seen together are linked (average linkage; 0 would chain them by any single link).
     ours_group_linkage: float = 0.5
-    #: The group carrying the roles keeps them until another has been together this many
-    #: times as many frames per pair (hysteresis; without it the suite's --fast report split
-    #: loses 0.8, docs/notebook/2026-12-24-fewer-knobs.md).
+    #: How many times one choice must outweigh the next to win, for the three rules that pick
+    #: one of two (ours; one ratio since docs/notebook/2026-12-24-fewer-knobs.md "Second pass",
+    #: where all three were 2 and the fold changed no suite table). (1) The group carrying the
+    #: roles keeps them until another has been together this many times as many frames per pair
+    #: (hysteresis; without it the suite's --fast report split loses 0.8, same note). (2) The
+    #: front-most person leads only while the runner-up walks behind, not beside: along the two's
+    #: own heading the lead is at least this many times their sideways offset (PROTOCOL.md R4: a
+    #: pair abreast has no leader). 2 (a 27 degree cone behind the leader) lies between the
+    #: labelled leaders' median ratios on the GT boxes of the four real sequences (3.6-6.7) and
+    #: the abreast pair's of PETS09-S2L1 (1.1-1.9 while one of them looks ahead); tuning split,
+    #: docs/notebook/2026-12-24-multi-group.md. (3) The top gesturer's share over the second's.
+    #: 0: all three off.
     ours_primary_margin: float = 2.0
     #: Identity (ours): a track id keeps its person while its box's foot stays within this many
     #: heights of where that person should be (last foot + velocity x frames since); a bigger
