@@ -45,8 +45,8 @@ class PersonIdentity:
     def _turned_back(self, ev: TrackEvidence, frame: int, box: np.ndarray) -> bool:
         """True when ``box`` (4,), on ``frame``, is another person walking the other way at another
         depth: its height differs from ``ev``'s median by more than ``ours_turn_height`` and, with
-        it, ``ev``'s velocity over the last ``ours_velocity_frames`` frames points back (cosine
-        < ``ours_turn_cos``) against the one over the frames before, both walking."""
+        it, ``ev``'s velocity over the last ``ours_velocity_frames`` frames points back (negative
+        cosine) against the one over the frames before, both walking."""
         hr = self.p.ours_turn_height
         h = float(box[3])
         # The cheap tests first: this runs for every box on every frame.
@@ -61,7 +61,7 @@ class PersonIdentity:
         va, vb = slope(before[:, 0], before[:, 1:3]), slope(now[:, 0], now[:, 1:3])
         sa, sb = float(np.hypot(*va)), float(np.hypot(*vb))
         walking = self.p.ours_min_speed * max(ev.height, 1.0)
-        return sa > walking and sb > walking and float(va @ vb) < self.p.ours_turn_cos * sa * sb
+        return sa > walking and sb > walking and float(va @ vb) < 0.0
 
     def _identify(self, frame: int, tids: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         """Person ids of this frame's track ids (K,), boxes (K, 4).

@@ -16,7 +16,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_gesture_min:>=0 ours_primary_margin:>=0 "
-                 "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
+                 "ours_same_foot:>=0 ours_turn_height:>=0 "
                  "ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
@@ -157,11 +157,10 @@ class RoleParams:
     #: A track id whose box would continue its person starts a new one when the box height
     #: differs from the person's median by more than this factor and the person's velocity over
     #: the last ``ours_velocity_frames`` frames points back against the one over the frames
-    #: before (cosine below ``ours_turn_cos``), both walking: at a crossing or the image edge
+    #: before (negative cosine: more than 90 degrees apart), both walking: at a crossing or the image edge
     #: the tracker's box slides onto someone walking the other way at another depth, while a
     #: person who turns back keeps their height (ours: same section). 0: off.
     ours_turn_height: float = 1.25
-    ours_turn_cos: float = -0.5
     #: Front-most is judged only on frames where at least this share of the group is in view
     #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
     #: by the detector says nothing about who leads; counting those frames made the second of
