@@ -143,7 +143,9 @@ class LeaderChoice:
         if not gest:
             return None
         top, second = gest[0][0], (gest[1][0] if len(gest) > 1 else 0.0)
-        if top >= self.p.ours_gesture_min and top >= self.p.ours_primary_margin * second:
+        # Any gesture at all: a floor on the summed share (0.02) changed no suite or synthetic
+        # table (docs/notebook/2026-12-24-fewer-knobs.md, "Second pass").
+        if top > 0 and top >= self.p.ours_primary_margin * second:
             return gest[0][1]
         return None
 

@@ -15,7 +15,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
-                 "ours_gesture_min:>=0 ours_primary_margin:>=0 "
+                 "ours_primary_margin:>=0 "
                  "ours_same_foot:>=0 ours_turn_height:>=0 "
                  "ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
@@ -115,9 +115,6 @@ class RoleParams:
     ours_front_margin: float = 0.25
     ours_front_share: float = 0.6
     #: ... and only while the runner-up walks behind, not beside (``ours_primary_margin``).
-    #: The top gesturer leads a still group with at least this much summed share (decayed), and
-    #: ``ours_primary_margin`` times the second's.
-    ours_gesture_min: float = 0.02
     #: Two clusters of people merge into one group when at least this share of their pairs
     #: seen together are linked (average linkage; 0 would chain them by any single link).
     ours_group_linkage: float = 0.5
