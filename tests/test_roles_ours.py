@@ -314,7 +314,8 @@ REMOVED_OURS_FIELDS = ("ours_forget", "ours_velocity_abs", "ours_gesture_floor",
                        "ours_front_chances", "ours_front_keep", "ours_affinity_off",
                        "ours_leader_hold", "ours_wait_velocity", "ours_one_depth", "ours_lone_needs_no_group",
                        "ours_cam_trail_lag", "ours_speed_window", "ours_front_cone", "ours_gesture_margin",
-                       "ours_turn_cos", "ours_gesture_min")
+                       "ours_turn_cos", "ours_gesture_min",
+                       "ours_same_foot")
 
 
 def test_removed_ours_fields_are_unknown_parameters():

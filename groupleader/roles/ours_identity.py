@@ -29,7 +29,7 @@ class PersonIdentity:
         foot = np.array([box[0] + box[2] / 2, box[1] + box[3]], float)
         expect = ev.foot + (ev.velocity * (frame - ev.last_seen) if ev.velocity is not None else 0.0)
         gap = float(np.hypot(*(foot - expect))) / max(ev.height, 1.0)
-        if (own and frame - ev.last_seen <= 1 and gap <= self.p.ours_same_foot
+        if (own and frame - ev.last_seen <= 1 and gap <= self.p.ours_onset_rest
                 and carried >= self.p.ours_min_common):
             # On a ground plane the foot's image row fixes the depth: the same foot under another
             # height is HOG sizing one body differently (a partial body found at another pyramid

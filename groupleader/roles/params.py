@@ -16,7 +16,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_primary_margin:>=0 "
-                 "ours_same_foot:>=0 ours_turn_height:>=0 "
+                 "ours_turn_height:>=0 "
                  "ours_stale_link:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
@@ -140,7 +140,9 @@ class RoleParams:
     #: 25 (1 s at 25 fps).
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
-    #: A track id seen on the frame before whose foot is within ``ours_same_foot`` heights of
+    #: A track id seen on the frame before whose foot is within ``ours_onset_rest`` heights (HOG's
+    #: jitter of one place, as for the onset; 0.1 before the second pass of
+    #: docs/notebook/2026-12-24-fewer-knobs.md, which changed no report-split mean by more than +0.24) of
     #: where its person should be, and that has carried that person ``ours_min_common`` frames,
     #: keeps her whatever the box height: the foot's image row fixes the depth on a ground plane,
     #: HOG's box of one body jumps by 20-40 % in height between frames (a partial body at another
@@ -150,7 +152,6 @@ class RoleParams:
     #: split a leader in two on a mirrored TUD-Stadtmitte). A stitch just made stays on trial: its
     #: first height mismatch is what undoes a wrong one. This replaces ``ours_recent_boxes`` (the
     #: median of the last 12 heights), which bought nothing once it was in (same note).
-    ours_same_foot: float = 0.1
     #: A track id whose box would continue its person starts a new one when the box height
     #: differs from the person's median by more than this factor and the person's velocity over
     #: the last ``ours_velocity_frames`` frames points back against the one over the frames
