@@ -315,7 +315,7 @@ REMOVED_OURS_FIELDS = ("ours_forget", "ours_velocity_abs", "ours_gesture_floor",
                        "ours_leader_hold", "ours_wait_velocity", "ours_one_depth", "ours_lone_needs_no_group",
                        "ours_cam_trail_lag", "ours_speed_window", "ours_front_cone", "ours_gesture_margin",
                        "ours_turn_cos", "ours_gesture_min",
-                       "ours_same_foot")
+                       "ours_same_foot", "ours_stale_link")
 
 
 def test_removed_ours_fields_are_unknown_parameters():

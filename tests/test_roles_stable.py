@@ -347,7 +347,7 @@ def test_a_stranger_who_walked_off_leaves_the_group_of_a_lost_follower():
 
 
 def test_without_the_check_the_stranger_stays_a_member_while_the_follower_is_unseen():
-    released = replay(_file_that_parts(), dataclasses.replace(OURS, ours_stale_link=0))
+    released = replay(_file_that_parts(), dataclasses.replace(OURS, ours_stitch_gap=0))
     assert roles_on(released, 170)[3] != NON_MEMBER
 
 
@@ -355,6 +355,6 @@ def test_a_pair_whose_partner_is_lost_keeps_its_group():
     # Nobody seen contradicts the link of a pair: the guide stays in her group of two.
     people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),))}
     frames = frames_of(people, 200, absent={(f, 2) for f in range(61, 201)})
-    on, off = replay(frames), replay(frames, dataclasses.replace(OURS, ours_stale_link=0))
+    on, off = replay(frames), replay(frames, dataclasses.replace(OURS, ours_stitch_gap=0))
     for f in (100, 150):
         assert roles_on(on, f) == roles_on(off, f)

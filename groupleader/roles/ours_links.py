@@ -74,11 +74,11 @@ class PairLinks:
         return sum(flags) / len(flags)  # 0/1 flags: the same value as np.mean, without its cost per call
 
     def _contradicted_links(self) -> set[tuple[int, int]]:
-        """Links (a, p) that no longer join groups (``ours_stale_link``): p unseen for more than
+        """Links (a, p) that no longer join groups (``ours_stitch_gap``): p unseen for more than
         that many frames, a seen now, and another companion q linked to p seen now, further than
         ``ours_keep_apart`` from a and nearer than a to p's last foot. The link itself is kept:
         p seen again is judged afresh."""
-        stale = self.p.ours_stale_link
+        stale = self.p.ours_stitch_gap
         if stale <= 0 or not self.linked:
             return set()
         now = self._last_frame or 0

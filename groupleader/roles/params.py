@@ -16,8 +16,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_primary_margin:>=0 "
-                 "ours_turn_height:>=0 "
-                 "ours_stale_link:>=0")
+                 "ours_turn_height:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -181,17 +180,18 @@ class RoleParams:
     #: few near frames are outweighed by the in-step frames further apart (ours: measured in
     #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: a file that stretches").
     ours_keep_apart: float = 2.0
-    #: A link to a person unseen for more than this many frames stops joining groups once
-    #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
-    #: one and nearer to where the person was last seen. A pair is judged only on frames where
-    #: both are seen, so without it a stranger who walked beside one of a pair for a few
-    #: seconds stays in their group for as long as HOG misses that one (``ours_history``, 150
-    #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
-    #: frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
-    #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
-    #: pair whose partner has no other companion keeps its link: nobody seen contradicts it.
-    #: 0: off.
-    ours_stale_link: int = 25
+    # The stale-link rule (no field of its own). A link to a person unseen for more than ``ours_stitch_gap`` frames (no longer one a new
+    # track id would continue) stops joining groups once
+    # another companion linked to that person is seen more than ``ours_keep_apart`` from this
+    # one and nearer to where the person was last seen. A pair is judged only on frames where
+    # both are seen, so without it a stranger who walked beside one of a pair for a few
+    # seconds stays in their group for as long as HOG misses that one (``ours_history``, 150
+    # frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
+    # frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
+    # nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
+    # pair whose partner has no other companion keeps its link: nobody seen contradicts it.
+    # ``ours_stitch_gap`` 0: off (``ours_stale_link``, also 25, until the second pass of
+    # docs/notebook/2026-12-24-fewer-knobs.md: the fold changed no suite run).
 
 
 @dataclass(frozen=True)
