@@ -15,7 +15,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   visitors stretches behind its guide). Groups merge by average linkage
   (``ours_group_linkage``), so one link cannot chain strangers into a group. A link to someone
   HOG no longer sees stops counting once a companion of that person who stayed nearer to where
-  they were last seen is seen far from this one (``ours_stale_link``). Every group gets a
+  they were last seen is seen far from this one (``ours_stitch_gap`` frames after they were last seen). Every group gets a
   persistent id (``Detections.group_ids``, kept by the majority of its members) and a leader
   where the evidence supports one; the first group (largest, then together longest; the one
   that carried the roles keeps the place, ``ours_primary_margin``) carries leader/member in
@@ -32,7 +32,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   in front in the walking direction by ``ours_front_margin`` heights on ``ours_front_share`` of
   the group's judged frames (at least ``ours_min_common``, on frames with ``ours_front_quorum``
   of the group in view); else, for a standing group, the one who gesticulates the most (3.1),
-  by ``ours_gesture_margin``. Nobody qualifies (a pair abreast): no leader, all members. An
+  by ``ours_primary_margin``. Nobody qualifies (a pair abreast): no leader, all members. An
   initiator is not dropped for nobody, and a leader who walks ahead out of range stays with the
   group he led for ``ours_cohesion_window`` frames. When the video ends, a group still without
   a leader takes the one person front-most, looking back, on its people's common sightings of

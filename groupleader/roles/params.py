@@ -15,9 +15,8 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
-                 "ours_gesture_min:>=0 ours_gesture_margin:>=0 "
-                 "ours_same_foot:>=0 ours_turn_height:>=0 ours_turn_cos:-1..1 "
-                 "ours_front_cone:>=0 ours_stale_link:>=0")
+                 "ours_primary_margin:>=0 "
+                 "ours_turn_height:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
                   "sample_seconds:>=0 "
                   "pair_near:>=0 pair_walk:>=0 pair_velocity_rel:>=0 pair_velocity_abs:>=0 pair_velocity_window:>0 "
@@ -114,23 +113,22 @@ class RoleParams:
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
     ours_front_share: float = 0.6
-    #: ... and only while the runner-up walks behind, not beside: along the two's own heading
-    #: the lead is at least this many times their sideways offset (PROTOCOL.md R4: a pair
-    #: abreast has no leader). 2 (a 27 degree cone behind the leader) lies between the labelled
-    #: leaders' median ratios on the GT boxes of the four real sequences (3.6-6.7) and the
-    #: abreast pair's of PETS09-S2L1 (1.1-1.9 while one of them looks ahead); tuning split,
-    #: docs/notebook/2026-12-24-multi-group.md. 0: off.
-    ours_front_cone: float = 2.0
-    #: The top gesturer leads a still group with at least this much summed share (decayed), and
-    #: this many times the second's.
-    ours_gesture_min: float = 0.02
-    ours_gesture_margin: float = 2.0
+    #: ... and only while the runner-up walks behind, not beside (``ours_primary_margin``).
     #: Two clusters of people merge into one group when at least this share of their pairs
     #: seen together are linked (average linkage; 0 would chain them by any single link).
     ours_group_linkage: float = 0.5
-    #: The group carrying the roles keeps them until another has been together this many
-    #: times as many frames per pair (hysteresis; without it the suite's --fast report split
-    #: loses 0.8, docs/notebook/2026-12-24-fewer-knobs.md).
+    #: How many times one choice must outweigh the next to win, for the three rules that pick
+    #: one of two (ours; one ratio since docs/notebook/2026-12-24-fewer-knobs.md "Second pass",
+    #: where all three were 2 and the fold changed no suite table). (1) The group carrying the
+    #: roles keeps them until another has been together this many times as many frames per pair
+    #: (hysteresis; without it the suite's --fast report split loses 0.8, same note). (2) The
+    #: front-most person leads only while the runner-up walks behind, not beside: along the two's
+    #: own heading the lead is at least this many times their sideways offset (PROTOCOL.md R4: a
+    #: pair abreast has no leader). 2 (a 27 degree cone behind the leader) lies between the
+    #: labelled leaders' median ratios on the GT boxes of the four real sequences (3.6-6.7) and
+    #: the abreast pair's of PETS09-S2L1 (1.1-1.9 while one of them looks ahead); tuning split,
+    #: docs/notebook/2026-12-24-multi-group.md. (3) The top gesturer's share over the second's.
+    #: 0: all three off.
     ours_primary_margin: float = 2.0
     #: Identity (ours): a track id keeps its person while its box's foot stays within this many
     #: heights of where that person should be (last foot + velocity x frames since); a bigger
@@ -141,7 +139,9 @@ class RoleParams:
     #: 25 (1 s at 25 fps).
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
-    #: A track id seen on the frame before whose foot is within ``ours_same_foot`` heights of
+    #: A track id seen on the frame before whose foot is within ``ours_onset_rest`` heights (HOG's
+    #: jitter of one place, as for the onset; 0.1 before the second pass of
+    #: docs/notebook/2026-12-24-fewer-knobs.md, which changed no report-split mean by more than +0.24) of
     #: where its person should be, and that has carried that person ``ours_min_common`` frames,
     #: keeps her whatever the box height: the foot's image row fixes the depth on a ground plane,
     #: HOG's box of one body jumps by 20-40 % in height between frames (a partial body at another
@@ -151,15 +151,13 @@ class RoleParams:
     #: split a leader in two on a mirrored TUD-Stadtmitte). A stitch just made stays on trial: its
     #: first height mismatch is what undoes a wrong one. This replaces ``ours_recent_boxes`` (the
     #: median of the last 12 heights), which bought nothing once it was in (same note).
-    ours_same_foot: float = 0.1
     #: A track id whose box would continue its person starts a new one when the box height
     #: differs from the person's median by more than this factor and the person's velocity over
     #: the last ``ours_velocity_frames`` frames points back against the one over the frames
-    #: before (cosine below ``ours_turn_cos``), both walking: at a crossing or the image edge
+    #: before (negative cosine: more than 90 degrees apart), both walking: at a crossing or the image edge
     #: the tracker's box slides onto someone walking the other way at another depth, while a
     #: person who turns back keeps their height (ours: same section). 0: off.
     ours_turn_height: float = 1.25
-    ours_turn_cos: float = -0.5
     #: Front-most is judged only on frames where at least this share of the group is in view
     #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
     #: by the detector says nothing about who leads; counting those frames made the second of
@@ -182,17 +180,18 @@ class RoleParams:
     #: few near frames are outweighed by the in-step frames further apart (ours: measured in
     #: docs/notebook/2026-12-17-lab-notebook.md "Role stability: a file that stretches").
     ours_keep_apart: float = 2.0
-    #: A link to a person unseen for more than this many frames stops joining groups once
-    #: another companion linked to that person is seen more than ``ours_keep_apart`` from this
-    #: one and nearer to where the person was last seen. A pair is judged only on frames where
-    #: both are seen, so without it a stranger who walked beside one of a pair for a few
-    #: seconds stays in their group for as long as HOG misses that one (``ours_history``, 150
-    #: frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
-    #: frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
-    #: nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
-    #: pair whose partner has no other companion keeps its link: nobody seen contradicts it.
-    #: 0: off.
-    ours_stale_link: int = 25
+    # The stale-link rule (no field of its own). A link to a person unseen for more than ``ours_stitch_gap`` frames (no longer one a new
+    # track id would continue) stops joining groups once
+    # another companion linked to that person is seen more than ``ours_keep_apart`` from this
+    # one and nearer to where the person was last seen. A pair is judged only on frames where
+    # both are seen, so without it a stranger who walked beside one of a pair for a few
+    # seconds stays in their group for as long as HOG misses that one (``ours_history``, 150
+    # frames), however far he walks from the other (ours: PETS09-S2L1's person 13, a member on
+    # frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
+    # nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
+    # pair whose partner has no other companion keeps its link: nobody seen contradicts it.
+    # ``ours_stitch_gap`` 0: off (``ours_stale_link``, also 25, until the second pass of
+    # docs/notebook/2026-12-24-fewer-knobs.md: the fold changed no suite run).
 
 
 @dataclass(frozen=True)
