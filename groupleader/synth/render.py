@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -333,15 +333,31 @@ def render_scenario(
     scene = build_scene(name, seed=seed, frames=frames, params=params, camera=camera)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    partial_video, video = write_video_and_gt(out_dir, scene.frames, params.fps, (params.width, params.height),
+                                              lambda k: render_frame(scene, k)[:2])
+    _write_atomic(out_dir / "scene.json", json.dumps(scene_description(scene), indent=2) + "\n")
+    if scene.camera != "still":
+        _write_atomic(out_dir / "camera.csv", camera_table(scene))
+    os.replace(partial_video, video)
+    return out_dir
+
+
+def write_video_and_gt(out_dir: Path, frames: int, fps: float, size: tuple[int, int],
+                       frame: Callable[[int], tuple[np.ndarray, list]]) -> tuple[Path, Path]:
+    """Frames 1..``frames`` of ``frame(k) -> (image, gt rows)`` into ``out_dir``: ``gt.csv`` (whole)
+    and the video under ``video.partial.mp4`` (mp4v, ``size`` = (width, height)).
+
+    Returns (partial, final) video paths: the caller renames partial to final once its other
+    files are written, so a folder with ``video.mp4`` is whole."""
     video = out_dir / "video.mp4"
     partial_video = out_dir / "video.partial.mp4"  # the suffix tells OpenCV which container to write
-    writer = cv2.VideoWriter(str(partial_video), cv2.VideoWriter_fourcc(*"mp4v"), params.fps, (params.width, params.height))
+    writer = cv2.VideoWriter(str(partial_video), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
     if not writer.isOpened():
         raise ProcessingError(f"{video}: OpenCV could not open an mp4v video writer")
     lines = [",".join(GT_COLUMNS)]
     try:
-        for k in range(1, scene.frames + 1):
-            image, rows, _ = render_frame(scene, k)
+        for k in range(1, frames + 1):
+            image, rows = frame(k)
             writer.write(image)
             lines.extend(format_gt_row(r) for r in rows)
             if not rows:
@@ -351,11 +367,7 @@ def render_scenario(
         writer.release()
     # Each file is whole or absent: written under a temporary name, then renamed.
     _write_atomic(out_dir / "gt.csv", "\n".join(lines) + "\n")
-    _write_atomic(out_dir / "scene.json", json.dumps(scene_description(scene), indent=2) + "\n")
-    if scene.camera != "still":
-        _write_atomic(out_dir / "camera.csv", camera_table(scene))
-    os.replace(partial_video, video)
-    return out_dir
+    return partial_video, video
 
 
 def _write_atomic(path: Path, text: str) -> None:

@@ -33,10 +33,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from groupleader.core.errors import InputError, ProcessingError
+from groupleader.core.errors import InputError
 from groupleader.core.types import MEMBER, NON_MEMBER
 from groupleader.synth.figure import FigureStyle, Pose, draw_labels, patch_box
-from groupleader.synth.render import GT_COLUMNS, _write_atomic, format_gt_row
+from groupleader.synth.render import _write_atomic, write_video_and_gt
 from groupleader.synth.scenarios import random_style
 
 #: Body-size factor per person (x the 1.7 m body the heights assume): 1.53-1.84 m, about the
@@ -276,21 +276,8 @@ def write_path_video(scene: PathScene, out_dir: Path, *, source: dict, groups_te
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     height, width = scene.background.shape[:2]
-    video, partial = out_dir / "video.mp4", out_dir / "video.partial.mp4"
-    writer = cv2.VideoWriter(str(partial), cv2.VideoWriter_fourcc(*"mp4v"), scene.fps, (width, height))
-    if not writer.isOpened():
-        raise ProcessingError(f"{video}: OpenCV could not open an mp4v video writer")
-    lines = [",".join(GT_COLUMNS)]
-    try:
-        for k in range(1, scene.frames + 1):
-            image, rows = render_path_frame(scene, k)
-            writer.write(image)
-            lines.extend(format_gt_row(r) for r in rows)
-            if not rows:
-                lines.append(f"{k}" + "," * (len(GT_COLUMNS) - 1))
-    finally:
-        writer.release()
-    _write_atomic(out_dir / "gt.csv", "\n".join(lines) + "\n")
+    partial, video = write_video_and_gt(out_dir, scene.frames, scene.fps, (width, height),
+                                        lambda k: render_path_frame(scene, k))
     if groups_text is not None:
         _write_atomic(out_dir / "groups.txt", groups_text)
     _write_atomic(out_dir / "scene.json", json.dumps(describe(scene, source), indent=2) + "\n")
