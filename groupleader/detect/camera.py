@@ -48,11 +48,6 @@ class CameraStep:
     def rotation_deg(self) -> float:
         return float(np.degrees(np.arctan2(self.affine[1, 0], self.affine[0, 0])))
 
-    def flow_at(self, x: float, y: float) -> np.ndarray:
-        """(dx, dy): the camera's image motion at earlier-frame pixel (x, y)."""
-        a = self.affine
-        return np.array([a[0, 0] * x + a[0, 1] * y + a[0, 2] - x, a[1, 0] * x + a[1, 1] * y + a[1, 2] - y])
-
 
 #: Corners sampled by :meth:`CameraEstimator.looks_still` (ours: enough for a share of them to
 #: mean something, few enough to cost a few hundredths of a millisecond).
