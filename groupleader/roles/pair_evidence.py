@@ -97,3 +97,70 @@ def candidate_pairs(tracks: dict[int, tuple], reach: float):
             dist = np.hypot(*(pa[ia] - pb[ib]).T) / (0.5 * (ha[ia] + hb[ib]))
             if dist.min() <= reach:
                 yield a, b, common, ia, ib, dist
+
+
+class OffsetTrend:
+    """One pair's offset (second foot minus first, in mean heights) against the frame, fitted by
+    least squares with weights decaying by ``decay`` a frame (started afresh after a gap longer
+    than the horizon 1 / (1 - ``decay``)): the pair's relative velocity
+    (:meth:`slope`, heights/frame) and its standard error from the fit's own residuals.
+
+    Two people standing or drifting together keep one offset up to the jitter of their boxes, so
+    their relative velocity is zero within its error however much each box's own velocity jumps
+    (HOG's box of a standing person moves by several pixels a frame); a passer-by's offset to
+    someone standing changes steadily, so his relative velocity is his walking speed with a small
+    error. The error is measured on the pair itself, so it is the boxes' jitter of this video,
+    this detector and this resolution, not a constant (Bevington and Robinson 2003, "Data
+    Reduction and Error Analysis for the Physical Sciences", 6.4: the slope's variance from
+    the residuals). Memory is a few sums, bounded in the length of the video.
+    """
+
+    __slots__ = ("decay", "horizon", "origin", "last", "w", "w2", "t", "tt", "d", "td", "dd")
+
+    def __init__(self, decay: float):
+        self.decay = decay
+        self.horizon = 1.0 / max(1e-9, 1.0 - decay)  # frames: the weights' mean age
+        self.origin: int | None = None
+        self.last = 0
+        self.w = self.w2 = self.t = self.tt = self.dd = 0.0
+        self.d = np.zeros(2)
+        self.td = np.zeros(2)
+
+    def add(self, frame: int, offset: np.ndarray) -> None:
+        """The offset (2,) seen on ``frame`` (frames ascending; gaps decay as frames elapsed)."""
+        if self.origin is None or frame - self.last > self.horizon:
+            # Unseen longer than the horizon: what the pair did before is no evidence of now (an
+            # approach hidden by the gap would read as a steady drift).
+            self.__init__(self.decay)
+            self.origin = self.last = frame
+        k = self.decay ** (frame - self.last)
+        self.last = frame
+        t = float(frame - self.origin)
+        self.w = self.w * k + 1.0
+        self.w2 = self.w2 * k * k + 1.0
+        self.t = self.t * k + t
+        self.tt = self.tt * k + t * t
+        self.d = self.d * k + offset
+        self.td = self.td * k + t * offset
+        self.dd = self.dd * k + float(offset @ offset)
+
+    def samples(self) -> float:
+        """Effective number of samples (Kish 1965, "Survey Sampling": (sum w)^2 / sum w^2)."""
+        return self.w * self.w / self.w2 if self.w2 > 0 else 0.0
+
+    def slope(self) -> tuple[np.ndarray, float] | None:
+        """(relative velocity (2,) in heights/frame, its standard error per axis); None with fewer
+        than three effective samples or samples on one frame."""
+        n = self.samples()
+        stt = self.tt - self.t * self.t / self.w if self.w > 0 else 0.0
+        if n <= 2.0 or stt <= 1e-9:
+            return None
+        mean_d = self.d / self.w
+        s = (self.td - self.t * mean_d) / stt
+        # Weighted residual sum of squares of the line through (mean_t, mean_d) with slope s,
+        # both axes pooled.
+        sdd = self.dd - self.w * float(mean_d @ mean_d)
+        rss = max(0.0, sdd - stt * float(s @ s))
+        # Per axis: rss over 2 axes, (n - 2) degrees of freedom each, weights rescaled to n samples.
+        sigma2 = rss / (2.0 * (n - 2.0)) * (n / self.w)
+        return s, float(np.sqrt(sigma2 / (stt * n / self.w)))
