@@ -57,7 +57,6 @@ from groupleader.roles.ours_identity import PersonIdentity
 from groupleader.roles.ours_leader import LeaderChoice
 from groupleader.roles.ours_links import PairLinks
 from groupleader.roles.ours_tracks import TrackEvidence
-from groupleader.roles.pair_evidence import OffsetTrend
 from groupleader.roles.params import RoleParams
 
 TAG = "transient"  # roles may still change on later frames (paper Table 1's transient type)
@@ -80,8 +79,6 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         self.tally: dict[tuple[int, int], int] = {}  # linked frames, not decayed
         self.last_link: dict[tuple[int, int], int] = {}  # last frame the pair was linked
         self.near: dict[tuple[int, int], int] = {}  # frames within ours_near of each other
-        self.trends: dict[tuple[int, int], OffsetTrend] = {}  # the pairs' offsets over time (ours_links)
-        self._walking: dict[int, tuple[int, bool]] = {}  # person -> (frame, walking beyond jitter) (ours_links)
         self._primary: int | None = None  # the group id carrying the roles
         self.roles: dict[int, str] = {}
         self.leaders: list[int] = []
@@ -189,7 +186,6 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
             self.linked = {k for k in self.linked if k[0] not in dead_people and k[1] not in dead_people}
             for t in gone:
                 self.group_of.pop(t, None)
-                self._walking.pop(t, None)
             self.leaders = [t for t in self.leaders if t in self.tracks]
             dead = set(gone)
             for key in [k for k in self.pairs if k[0] in dead or k[1] in dead]:
@@ -198,8 +194,6 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
                 self.tally.pop(key, None)
                 self.last_link.pop(key, None)
                 self.near.pop(key, None)
-            for key in [k for k in self.trends if k[0] in dead or k[1] in dead]:
-                del self.trends[key]
 
     # -- decisions -------------------------------------------------------------------------
 

@@ -11,11 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from groupleader.roles.ours_tracks import TrackEvidence
-from groupleader.roles.pair_evidence import OffsetTrend
-
-#: Standard errors of the pair's relative velocity allowed on top of the co-moving tolerance:
-#: two, a 95 % band for a normal error (the jitter of the boxes is measured, not assumed).
-JITTER_Z = 2.0
 
 
 class PairLinks:
@@ -38,7 +33,6 @@ class PairLinks:
         keep = self.p.ours_keep_apart if key in self.linked else 0.0
         if dist > max(self.p.ours_near, self.p.ours_social, keep):
             return 0
-        trend = self._offset_trend(key, a, b)
         if a.velocity is None or b.velocity is None:
             # Two strangers crossing are near for a few frames before either has a velocity;
             # counting those frames as links made them a group for the next window.
@@ -52,31 +46,13 @@ class PairLinks:
         va, vb = a.velocity / scale, b.velocity / scale
         tol = max(self.p.ours_min_speed, self.p.ours_velocity_rel * 0.5 * (np.hypot(*va) + np.hypot(*vb)))
         # In step: co-moving at one depth (a walker in another lane can match the pair's pace).
-        # Co-moving is judged on the pair's own offset over time (:class:`OffsetTrend`): its
-        # relative velocity within the tolerance, give or take two standard errors of the boxes'
-        # jitter; the two velocities' difference until the offset has samples enough.
-        fit = trend.slope() if trend.samples() >= 0.5 * self.p.ours_velocity_frames else None
-        if fit is None:
-            rel, err = float(np.hypot(*(va - vb))), 0.0
-        else:
-            rel, err = float(np.hypot(*fit[0])), JITTER_Z * fit[1]
-        in_step = rel <= tol + err and self._one_depth(a, b)
+        in_step = np.hypot(*(va - vb)) <= tol and self._one_depth(a, b)
         if dist <= self.p.ours_near and in_step:
             return 1
         if in_step and dist <= keep and a.moving() and b.moving():
             return None  # a linked pair in step, further apart: a file stretching, not parting
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
-
-    def _offset_trend(self, key: tuple[int, int], a: TrackEvidence, b: TrackEvidence) -> OffsetTrend:
-        """The pair's :class:`OffsetTrend`, given this frame's offset (both were just added)."""
-        trend = self.trends.get(key)
-        if trend is None:
-            # One horizon with the affinity's window: the evidence of a pair is its last window.
-            trend = self.trends[key] = OffsetTrend(1.0 - 1.0 / max(2, self.p.ours_cohesion_window))
-        first, second = (a, b) if a.tid < b.tid else (b, a)
-        trend.add(int(first.last_seen), (second.foot - first.foot) / (0.5 * (a.height + b.height)))
-        return trend
 
     def _one_depth(self, a: TrackEvidence, b: TrackEvidence) -> bool:
         """False when two walkers are at depths more than
@@ -86,33 +62,9 @@ class PairLinks:
         they still tell depths apart when HOG sizes one box wrongly (a box on two people)."""
         if not (a.moving() and b.moving()):
             return True
-        if not (self._walks(a) and self._walks(b)):
-            return True  # a speed within its box's jitter says nothing of the depth
         speeds = float(np.hypot(*a.velocity)) / max(float(np.hypot(*b.velocity)), 1e-9)
         ratio = float(np.sqrt(a.height / b.height * speeds))
         return max(ratio, 1.0 / ratio) <= self.p.ours_height_ratio
-
-    def _walks(self, ev: TrackEvidence) -> bool:
-        """The person's velocity is more than ``JITTER_Z`` standard errors from standing still:
-        the error of the least-squares slope of :class:`TrackEvidence` from its own residuals
-        over the same rows (the box's jitter: HOG's box of a standing person moves several
-        pixels a frame)."""
-        frame = ev.last_seen
-        cached = self._walking.get(ev.tid)
-        if cached is not None and cached[0] == frame:
-            return cached[1]
-        rows = ev._rows(frame - max(2, self.p.ours_velocity_frames) + 1)
-        t = rows[:, 0] - rows[:, 0].mean()
-        y = rows[:, 1:3] - rows[:, 1:3].mean(axis=0)
-        stt = float(t @ t)
-        walks = True
-        if len(rows) > 2 and stt > 0:
-            slope = (t @ y) / stt
-            rss = float(((y - t[:, None] * slope) ** 2).sum())
-            err = np.sqrt(rss / (2.0 * (len(rows) - 2)) / stt)
-            walks = float(np.hypot(*slope)) > JITTER_Z * err
-        self._walking[ev.tid] = (frame, walks)
-        return walks
 
     def affinity(self, a: int, b: int) -> float:
         """Share of the pair's last common frames linked; 0 before ``ours_min_common`` of them."""
