@@ -1,6 +1,6 @@
-"""Pair evidence of ``--roles ours`` against the jitter of HOG's boxes (``roles.pair_evidence.OffsetTrend``,
-``roles.ours_links``): a pair standing together is linked however much its boxes jitter, a
-passer-by walking past someone standing is not.
+"""Pair evidence of ``--roles ours`` against the jitter of HOG's boxes (``roles.ours_links``): a
+passer-by walking past someone standing is not linked; a pair drifting together whose boxes
+jitter is not linked either (a known limitation, kept as a strict expected failure).
 
 Boxes are 200 px high, 70 px wide. The jitter is what HOG's boxes do on a standing person: an
 offset that slides for several frames and back (first-order autoregressive, 0.8 a frame, 6 px
@@ -15,7 +15,6 @@ import pytest
 
 from groupleader.core.types import Detections
 from groupleader.roles.ours import OurRoles
-from groupleader.roles.pair_evidence import OffsetTrend
 from groupleader.roles.params import RoleParams
 
 H, W = 200.0, 70.0
@@ -41,36 +40,16 @@ def affinity_after(people, n, *, jitter=6.0, seed=0):
     return logic.affinity(1, 2), (1, 2) in logic.linked
 
 
-def test_offset_trend_is_least_squares_with_the_slope_error_from_the_residuals():
-    # Offsets 0, 1, 2, 4 heights along x on frames 10..13, no decay: slope 6.5 / 5 = 1.3 (sum of
-    # (t - 1.5)(d - 1.75) over sum of (t - 1.5)^2); residuals 0.2, -0.1, -0.4, 0.3, sum of
-    # squares 0.30 over 2 axes x 2 degrees of freedom = 0.075; slope error sqrt(0.075 / 5).
-    tr = OffsetTrend(1.0)
-    for t, d in zip(range(10, 14), (0.0, 1.0, 2.0, 4.0)):
-        tr.add(t, np.array([d, 0.0]))
-    slope, err = tr.slope()
-    assert slope == pytest.approx([1.3, 0.0])
-    assert err == pytest.approx(np.sqrt(0.075 / 5.0))
-    assert tr.samples() == pytest.approx(4.0)
-
-
-def test_offset_trend_decays_and_starts_afresh_after_a_gap_longer_than_its_horizon():
-    tr = OffsetTrend(0.5)  # horizon 2 frames
-    tr.add(1, np.array([0.0, 0.0]))
-    tr.add(2, np.array([1.0, 0.0]))
-    # weights 0.5 and 1: (sum w)^2 / sum w^2 = 2.25 / 1.25
-    assert tr.samples() == pytest.approx(1.8)
-    assert tr.slope() is None  # fewer than three samples
-    tr.add(6, np.array([5.0, 5.0]))  # unseen 4 frames > 2: what came before is dropped
-    assert tr.samples() == pytest.approx(1.0)
-
-
+@pytest.mark.xfail(strict=True, reason="co-moving is judged on the two 12-frame velocities, which HOG-like "
+                   "jitter puts apart; judging it on the pair's offset over time links this pair but also "
+                   "strangers side by side at a shop window, and lowered the report split (docs/notebook/"
+                   "2026-12-24-multi-group-2.md)")
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_standing_pair_drifting_with_jittering_boxes_is_linked(seed):
     # Two people 60 px (0.3 heights) apart drift left together at 1 px a frame (0.005 heights,
     # above ours_min_speed: both "moving"), their boxes jittering independently. Each box's
-    # 12-frame velocity is mostly jitter (their difference often beyond 0.6 of their mean
-    # speed: seeds 1 and 2 were never linked by the two velocities), but their offset stays put.
+    # 12-frame velocity is mostly jitter, their difference often beyond 0.6 of their mean speed
+    # (affinity 0.47, 0.12, 0.28 on the three seeds), though their offset stays put.
     aff, linked = affinity_after({1: (300.0, -1.0), 2: (360.0, -1.0)}, 100, seed=seed)
     assert linked and aff > 0.8
 
