@@ -94,6 +94,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         self._carried_since: dict[int, int] = {}  # matcher track id -> first frame it carried that person
         self._next_person = 1
         self.linked: set[tuple[int, int]] = set()  # pairs linked now (affinity hysteresis)
+        self._contradicted: dict[tuple[int, int], int] = {}  # link -> its unseen person (ours_links)
         # Group ids (ours): persistent, kept by the majority of members from one decision to
         # the next; gid -> (members, last frame seen).
         self.group_of: dict[int, int] = {}

@@ -44,7 +44,8 @@ class PersonIdentity:
 
     def _turned_back(self, ev: TrackEvidence, frame: int, box: np.ndarray) -> bool:
         """True when ``box`` (4,), on ``frame``, is another person walking the other way at another
-        depth: its height differs from ``ev``'s median by more than ``ours_turn_height`` and, with
+        depth: its height differs from ``ev``'s median, and from the median over the two velocity
+        windows, by more than ``ours_turn_height`` and, with
         it, ``ev``'s velocity over the last ``ours_velocity_frames`` frames points back (negative
         cosine) against the one over the frames before, both walking."""
         hr = self.p.ours_turn_height
@@ -53,7 +54,16 @@ class PersonIdentity:
         if hr <= 0 or max(h, ev.height) <= hr * min(h, ev.height):
             return False
         n = max(2, self.p.ours_velocity_frames)
-        rows = np.array([r[:3] for r in ev.buf], float).reshape(-1, 3)
+        rows = np.array([r[:3] + [r[5]] for r in ev.buf], float).reshape(-1, 4)
+        # "Another depth" also against the heights of the two velocity windows, not only the
+        # whole history's: a walker who went away and turns back is smaller than her history's
+        # median, and on PETS09-S2L1 that median crossed the ratio by 2 px of HOG noise on the
+        # mirror and not on the original (docs/notebook/2026-12-24-mirror-2.md).
+        recent = rows[rows[:, 0] > frame - 2 * n, 3]
+        ref = float(np.median(recent)) if len(recent) else ev.height
+        if max(h, ref) <= hr * min(h, ref):
+            return False
+        rows = rows[:, :3]
         now = np.vstack([rows[rows[:, 0] > frame - n], [[frame, box[0] + box[2] / 2, box[1] + h / 2]]])
         before = rows[(rows[:, 0] <= frame - n) & (rows[:, 0] > frame - 2 * n)]
         if min(len(now), len(before)) < 4 or min(now[-1, 0] - now[0, 0], before[-1, 0] - before[0, 0]) < n / 2:

@@ -76,14 +76,18 @@ class PairLinks:
     def _contradicted_links(self) -> set[tuple[int, int]]:
         """Links (a, p) that no longer join groups (``ours_stitch_gap``): p unseen for more than
         that many frames, a seen now, and another companion q linked to p seen now, further than
-        ``ours_keep_apart`` from a and nearer than a to p's last foot. The link itself is kept:
-        p seen again is judged afresh."""
+        ``ours_keep_apart`` from a and nearer than a to p's last foot. Once contradicted, a link
+        stays so until p is seen again (then it is judged afresh) or it is no longer a link: the
+        test needs a and q on one frame, and judged afresh on every frame it came and went with
+        whether HOG found q on that frame (on PETS09-S2L1 a member joined and left the group on
+        alternate frames, and which of them the last decision fell on differed with a mirror)."""
         stale = self.p.ours_stitch_gap
-        if stale <= 0 or not self.linked:
-            return set()
         now = self._last_frame or 0
+        self._contradicted = {k: p for k, p in self._contradicted.items()
+                              if k in self.linked and p in self.tracks and self.tracks[p].last_seen < now}
+        if stale <= 0 or not self.linked:
+            return set(self._contradicted)
         seen = {t for t, ev in self.tracks.items() if ev.last_seen == now}
-        out = set()
         for key in self.linked:
             for a, p in (key, key[::-1]):
                 if a not in seen or p in seen or self.tracks[p].last_seen >= now - stale:
@@ -96,8 +100,8 @@ class PairLinks:
                        and self._gap(self.tracks[a], self.tracks[q]) > self.p.ours_keep_apart
                        and float(np.hypot(*(self.tracks[q].foot - where))) < mine
                        for q in seen if q != a):
-                    out.add(key)
-        return out
+                    self._contradicted[key] = p
+        return set(self._contradicted)
 
     def weight(self, group: list[int]) -> float:
         """Frames the group has been together: linked frames summed over its pairs, not decayed
