@@ -44,10 +44,10 @@ class PersonIdentity:
 
     def _turned_back(self, ev: TrackEvidence, frame: int, box: np.ndarray) -> bool:
         """True when ``box`` (4,), on ``frame``, is another person walking the other way at another
-        depth: its height differs from ``ev``'s median, and from the median over the two velocity
-        windows, by more than ``ours_turn_height`` and, with
-        it, ``ev``'s velocity over the last ``ours_velocity_frames`` frames points back (negative
-        cosine) against the one over the frames before, both walking."""
+        depth: its height differs from ``ev``'s median by more than ``ours_turn_height``, widened
+        by the track's own height noise, and, with it, ``ev``'s velocity over the last
+        ``ours_velocity_frames`` frames points back (negative cosine) against the one over the
+        frames before, both walking."""
         hr = self.p.ours_turn_height
         h = float(box[3])
         # The cheap tests first: this runs for every box on every frame.
@@ -55,14 +55,17 @@ class PersonIdentity:
             return False
         n = max(2, self.p.ours_velocity_frames)
         rows = np.array([r[:3] + [r[5]] for r in ev.buf], float).reshape(-1, 4)
-        # "Another depth" also against the heights of the two velocity windows, not only the
-        # whole history's: a walker who went away and turns back is smaller than her history's
-        # median, and on PETS09-S2L1 that median crossed the ratio by 2 px of HOG noise on the
-        # mirror and not on the original (docs/notebook/2026-12-24-mirror-2.md).
-        recent = rows[rows[:, 0] > frame - 2 * n, 3]
-        ref = float(np.median(recent)) if len(recent) else ev.height
-        if max(h, ref) <= hr * min(h, ref):
-            return False
+        recent = rows[rows[:, 0] > frame - 2 * n]
+        # A margin of the detector's own noise: the median relative change of the box height
+        # from one sighting to the next over the two velocity windows. A ratio within it of the
+        # threshold is as likely crossed by HOG noise as by another person: on PETS09-S2L1 a
+        # walker who went away and turned back stood 1.257 against 1.25 on the mirror and 1.231
+        # on the original (docs/notebook/2026-12-24-mirror-2.md), and the split it made handed
+        # her box to another person.
+        if len(recent) >= 2:
+            noise = float(np.median(np.abs(np.diff(recent[:, 3])) / recent[:-1, 3]))
+            if max(h, ev.height) <= hr * (1.0 + noise) * min(h, ev.height):
+                return False
         rows = rows[:, :3]
         now = np.vstack([rows[rows[:, 0] > frame - n], [[frame, box[0] + box[2] / 2, box[1] + h / 2]]])
         before = rows[(rows[:, 0] <= frame - n) & (rows[:, 0] > frame - 2 * n)]

@@ -83,7 +83,6 @@ class LeaderChoice:
         proj = sorted(((float(self.tracks[t].foot @ d) / scale, t) for t in here), reverse=True)
         for _, t in proj:
             self.tracks[t].front_chances += 1.0
-            self.tracks[t].front_judged += 1
         (a, first), (b, second) = proj[0], proj[1]
         one, two = self.tracks[first], self.tracks[second]
         if a - b >= self.p.ours_front_margin and self._behind(one.foot, two.foot, self._heading(one, two, d)):
@@ -123,9 +122,8 @@ class LeaderChoice:
     def _candidate_basis(self, core: list[int], incumbent: int | None = None) -> tuple[int | None, str]:
         """The leader the evidence points to now (initiator, front-most, top gesturer) or None.
 
-        Front-most needs ``ours_min_common`` judged frames (as a pair link needs common frames;
-        counted without decay, so a claim does not lapse as the count ages) and a decayed share
-        of at least ``ours_front_share`` of them; the hysteresis is the leader's own
+        Front-most needs ``ours_min_common`` judged frames (as a pair link needs common frames)
+        and a share of at least ``ours_front_share`` of them; the hysteresis is the leader's own
         (:meth:`_sticky`)."""
         evs = [self.tracks[t] for t in core]
         walked = [ev for ev in evs if ev.onset is not None]
@@ -134,7 +132,7 @@ class LeaderChoice:
             if len(known) >= 2 and known[1][0] - known[0][0] >= self.p.ours_onset_tie:
                 return known[0][1], "initiator"
             fronts = sorted(((ev.front_wins / ev.front_chances, ev.tid) for ev in evs
-                             if ev.front_judged >= self.p.ours_min_common), reverse=True)
+                             if ev.front_chances >= self.p.ours_min_common), reverse=True)
             if fronts and fronts[0][0] >= self.p.ours_front_share:
                 return fronts[0][1], "front"
         return self._gesturer(evs), "gesture"

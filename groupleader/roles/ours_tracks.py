@@ -55,11 +55,6 @@ class TrackEvidence:
         self.moving_frames = 0.0
         self.front_wins = 0.0
         self.front_chances = 0.0
-        # Frames judged for front-most, not decayed: the gate "judged at least ours_min_common
-        # frames" is passed once and for all. On the decayed count a leader's claim lapsed
-        # two frames after the last judged one when it stood just above the gate, so one frame
-        # more or less seen by HOG (a mirror) decided whether the group had a leader.
-        self.front_judged = 0
         self._decay_frame: int | None = None
         self._had_velocity = False
         self.early_velocity: np.ndarray | None = None  # (2,) px/frame over the early window
