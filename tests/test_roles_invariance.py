@@ -86,6 +86,43 @@ def test_mirror_gives_the_same_roles(scene):
     assert differ == []
 
 
+def _paired(a: dict, b: dict, tol: float = 12.0) -> tuple[int, list]:
+    """Boxes of two runs paired per frame by the nearest corner (Hungarian, within ``tol`` px)."""
+    from scipy.optimize import linear_sum_assignment
+
+    fa: dict = {}
+    fb: dict = {}
+    for (f, x, y), r in a.items():
+        fa.setdefault(f, []).append((x, y, r))
+    for (f, x, y), r in b.items():
+        fb.setdefault(f, []).append((x, y, r))
+    n, differ = 0, []
+    for f, boxes in fa.items():
+        other = fb.get(f, [])
+        if not other:
+            continue
+        cost = np.array([[abs(p[0] - q[0]) + abs(p[1] - q[1]) for q in other] for p in boxes])
+        for i, j in zip(*linear_sum_assignment(cost)):
+            if cost[i, j] < tol:
+                n += 1
+                if boxes[i][2] != other[j][2]:
+                    differ.append((f, boxes[i][2], other[j][2]))
+    return n, differ
+
+
+@pytest.mark.parametrize("scene", ["all-move", "stationary-soft", "false-positive"])
+def test_mirror_with_its_own_box_noise_gives_the_same_roles(scene):
+    # HOG on mirrored pixels does not find the mirrored boxes, but boxes a few pixels off (median
+    # IoU 0.93 on the real sequences): the mirror here has jitter of its own, not the original's
+    # mirrored. (On transitory and stationary-hard one person's role already changes with the
+    # jitter's seed alone, mirror or not: docs/notebook/2026-12-24-mirror-2.md.)
+    a = roles_per_box(scene_boxes(scene, seed=0))
+    b = roles_per_box(mirrored(scene_boxes(scene, seed=1)), mirror=True)
+    n, differ = _paired(a, b)
+    assert n > 200
+    assert differ == []
+
+
 @pytest.mark.parametrize("scene", ["transitory", "stationary-hard", "all-move"])
 def test_box_order_within_a_frame_changes_no_role(scene):
     boxes = scene_boxes(scene, seed=3)

@@ -184,11 +184,15 @@ def test_a_walker_whose_box_shrinks_stays_one_person():
     assert len(set(persons_of_track_1(one_track(boxes)))) == 1
 
 
-def crossing(other_height: float, back: bool = True):
+def crossing(other_height: float, back: bool = True, jitter: float = 0.0):
     """Track 1 follows a 200 px walker right (2 px/frame) to frame 60; from frame 61 its box is
-    on someone ``other_height`` tall walking left (or on, when not ``back``) from the same foot."""
-    boxes = {f: (100 + 2 * f, 440, 200.0) for f in range(1, 61)}
-    boxes.update({f: (220 + (-2 if back else 2) * (f - 60), 440, other_height) for f in range(61, 101)})
+    on someone ``other_height`` tall walking left (or on, when not ``back``) from the same foot.
+    ``jitter``: the box height alternates by +-jitter/2 (HOG's size noise, ``jitter`` from one
+    frame to the next)."""
+    def h(f, base):
+        return base * (1.0 + 0.5 * jitter * (-1) ** f)
+    boxes = {f: (100 + 2 * f, 440, h(f, 200.0)) for f in range(1, 61)}
+    boxes.update({f: (220 + (-2 if back else 2) * (f - 60), 440, h(f, other_height)) for f in range(61, 101)})
     return one_track(boxes)
 
 
@@ -201,6 +205,19 @@ def test_a_box_that_turns_back_at_another_height_is_another_person():
     assert len(set(seen[split:])) == 1
     off = dataclasses.replace(OURS, ours_turn_height=0.0)
     assert len(set(persons_of_track_1(crossing(155.0), off))) == 1
+
+
+def test_a_turn_back_within_the_boxes_own_height_noise_of_the_ratio_keeps_the_person():
+    # PETS09-S2L1's mirror: a walker who went away and turned back stood 1.257 times below her
+    # median height (1.231 on the original); the split handed her box to someone else. Here the
+    # ratio is 200 / 158 = 1.27, beyond ours_turn_height (1.25) by less than the boxes' own
+    # frame-to-frame height noise (3 %): no split. The same turn without noise splits.
+    assert OURS.ours_turn_height < 200 / 158 < OURS.ours_turn_height * 1.03
+    assert len(set(persons_of_track_1(crossing(158.0, jitter=0.03)))) == 1
+    assert len(set(persons_of_track_1(crossing(158.0)))) == 2
+    # Beyond the noise (200 / 150 = 1.33 > 1.25 x 1.03; within ours_height_ratio, 1.4, so only
+    # the turn back tells them apart), a noisy box is still another person.
+    assert len(set(persons_of_track_1(crossing(150.0, jitter=0.03)))) == 2
 
 
 def test_a_person_who_turns_back_or_shrinks_alone_stays_one_person():
@@ -344,6 +361,37 @@ def test_a_stranger_who_walked_off_leaves_the_group_of_a_lost_follower():
     for f in (130, 170):
         roles = roles_on(released, f)
         assert roles[3] == NON_MEMBER and roles[1] in (LEADER, MEMBER)
+
+
+def test_the_stranger_stays_out_on_frames_the_guide_is_missed():
+    # The contradiction needs the guide and the stranger on one frame. Judged afresh on every
+    # frame, the stranger rejoined the group on each frame HOG missed the guide (PETS09-S2L1:
+    # a member in and out of the group on alternate frames, the mirror on other frames than
+    # the original). Once contradicted, the link stays so until the follower is seen again.
+    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
+              3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
+    absent = {(f, 2) for f in range(61, 201)} | {(f, 1) for f in range(101, 201, 2)}
+    released = replay(frames_of(people, 200, absent=absent))
+    assert all(roles_on(released, f)[3] == NON_MEMBER for f in range(100, 201))
+    assert roles_on(released, 30)[3] == MEMBER
+
+
+def test_the_lost_follower_seen_again_is_judged_afresh():
+    # The follower seen again from frame 150: the contradicted link is released (judged on the
+    # frames' evidence again), and she is back in the guide's group.
+    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
+              3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
+    logic = OurRoles(params=OURS)
+    held = {}
+    released = []
+    for f, dets in frames_of(people, 200, absent={(f, 2) for f in range(61, 150)}):
+        released += logic.update(f, dets, None)
+        held[f] = dict(logic._contradicted)
+    released += logic.flush()
+    follower = logic._person_of[2]
+    assert follower in held[140].values()  # the stranger's link to the lost follower, contradicted
+    assert follower not in held[150].values()
+    assert roles_on(released, 180)[2] in (LEADER, MEMBER) and roles_on(released, 180)[1] in (LEADER, MEMBER)
 
 
 def test_without_the_check_the_stranger_stays_a_member_while_the_follower_is_unseen():
