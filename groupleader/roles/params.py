@@ -156,7 +156,10 @@ class RoleParams:
     #: the last ``ours_velocity_frames`` frames points back against the one over the frames
     #: before (negative cosine: more than 90 degrees apart), both walking: at a crossing or the image edge
     #: the tracker's box slides onto someone walking the other way at another depth, while a
-    #: person who turns back keeps their height (ours: same section). 0: off.
+    #: person who turns back keeps their height (ours: same section). The factor is widened by
+    #: the track's own height noise (median relative change between sightings): a ratio within
+    #: HOG's noise of it split a person on a mirror and not on the original
+    #: (docs/notebook/2026-12-24-mirror-2.md). 0: off.
     ours_turn_height: float = 1.25
     #: Front-most is judged only on frames where at least this share of the group is in view
     #: (ours): walking ahead of a trailer once the one in front has left the view or is missed
@@ -190,6 +193,8 @@ class RoleParams:
     # frames 75-300; docs/notebook/2026-12-17-lab-notebook.md "Role stability: a stranger kept in a group by a link
     # nobody can check"; 10-75 give 85.9-86.9 % on that sequence every frame, no cliff). A
     # pair whose partner has no other companion keeps its link: nobody seen contradicts it.
+    # Once contradicted, a link stays so until that person is seen again (judged afresh on
+    # every frame, it came back on each frame HOG missed the companion; docs/notebook/2026-12-24-mirror-2.md).
     # ``ours_stitch_gap`` 0: off (``ours_stale_link``, also 25, until the second pass of
     # docs/notebook/2026-12-24-fewer-knobs.md: the fold changed no suite run).
 
