@@ -343,14 +343,18 @@ def test_a_guide_in_view_for_22_frames_is_named_leader():
     assert roles_on(released, 20) == {1: LEADER, 2: MEMBER, 3: NON_MEMBER}
 
 
-def _file_that_parts():
+def _parting_people():
     """A guide (1), her follower (2) 0.6 heights behind, and a stranger (3) 0.6 heights behind
-    him, all walking right from frame 5; the follower is lost from frame 61 (HOG misses him);
-    from frame 62 the stranger turns back, so he is more than ``ours_keep_apart`` (2 heights)
-    from the guide from frame 95 on, while she walks on along the follower's path."""
-    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
-              3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
-    return frames_of(people, 200, absent={(f, 2) for f in range(61, 201)})
+    him, all walking right from frame 5; from frame 62 the stranger turns back, so he is more
+    than ``ours_keep_apart`` (2 heights) from the guide from frame 95 on."""
+    return {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
+            3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
+
+
+def _file_that_parts():
+    """The parting people, the follower lost from frame 61 (HOG misses him) while the guide
+    walks on along his path."""
+    return frames_of(_parting_people(), 200, absent={(f, 2) for f in range(61, 201)})
 
 
 def test_a_stranger_who_walked_off_leaves_the_group_of_a_lost_follower():
@@ -368,8 +372,7 @@ def test_the_stranger_stays_out_on_frames_the_guide_is_missed():
     # frame, the stranger rejoined the group on each frame HOG missed the guide (PETS09-S2L1:
     # a member in and out of the group on alternate frames, the mirror on other frames than
     # the original). Once contradicted, the link stays so until the follower is seen again.
-    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
-              3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
+    people = _parting_people()
     absent = {(f, 2) for f in range(61, 201)} | {(f, 1) for f in range(101, 201, 2)}
     released = replay(frames_of(people, 200, absent=absent))
     assert all(roles_on(released, f)[3] == NON_MEMBER for f in range(100, 201))
@@ -379,8 +382,7 @@ def test_the_stranger_stays_out_on_frames_the_guide_is_missed():
 def test_the_lost_follower_seen_again_is_judged_afresh():
     # The follower seen again from frame 150: the contradicted link is released (judged on the
     # frames' evidence again), and she is back in the guide's group.
-    people = {1: person(400, 440, moves=((5, 200, 1.8),)), 2: person(280, 444, moves=((5, 200, 1.8),)),
-              3: person(160, 436, moves=((5, 61, 1.8), (62, 200, -3.0)))}
+    people = _parting_people()
     logic = OurRoles(params=OURS)
     held = {}
     released = []
