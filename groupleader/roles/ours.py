@@ -15,7 +15,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   visitors stretches behind its guide). Groups merge by average linkage
   (``ours_group_linkage``), so one link cannot chain strangers into a group. A link to someone
   HOG no longer sees stops counting once a companion of that person who stayed nearer to where
-  they were last seen is seen far from this one (``ours_stitch_gap`` frames after they were last seen). Every group gets a
+  they were last seen is seen far from this one (``ours_stitch_gap`` frames after they were last seen),
+  and stays uncounted until that person is seen again. Every group gets a
   persistent id (``Detections.group_ids``, kept by the majority of its members) and a leader
   where the evidence supports one; the first group (largest, then together longest; the one
   that carried the roles keeps the place, ``ours_primary_margin``) carries leader/member in
