@@ -91,17 +91,20 @@ def box_motion(mask: np.ndarray | None, xywh: np.ndarray) -> np.ndarray:
     even when everyone's box lies inside one big motion rectangle (the paper's Video 3).
     """
     out = np.zeros(len(xywh))
-    if mask is None:
+    if mask is None or not len(xywh):
         return out
-    # An integral image makes every box sum O(1).
-    integral = cv2.integral((mask > 0).astype(np.uint8))
+    # An integral image makes every box sum O(1); all boxes at once (one gather, no Python loop
+    # per box). Corners are rounded half to even, as Python's round().
+    integral = cv2.integral((np.asarray(mask) > 0).view(np.uint8))
     h, w = mask.shape
-    for k, (x, y, bw, bh) in enumerate(np.asarray(xywh, float)):
-        x0, y0 = int(np.clip(round(x), 0, w)), int(np.clip(round(y), 0, h))
-        x1, y1 = int(np.clip(round(x + bw), 0, w)), int(np.clip(round(y + bh), 0, h))
-        if x1 > x0 and y1 > y0:
-            total = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
-            out[k] = total / ((x1 - x0) * (y1 - y0))
+    b = np.asarray(xywh, float).reshape(-1, 4)
+    x0, y0 = np.clip(np.rint(b[:, 0]), 0, w).astype(np.int64), np.clip(np.rint(b[:, 1]), 0, h).astype(np.int64)
+    x1 = np.clip(np.rint(b[:, 0] + b[:, 2]), 0, w).astype(np.int64)
+    y1 = np.clip(np.rint(b[:, 1] + b[:, 3]), 0, h).astype(np.int64)
+    inside = (x1 > x0) & (y1 > y0)
+    corner = [integral[y, x].astype(np.int64) for y, x in ((y1, x1), (y0, x1), (y1, x0), (y0, x0))]
+    total = corner[0] - corner[1] - corner[2] + corner[3]
+    out[inside] = total[inside] / ((x1 - x0) * (y1 - y0))[inside]
     return out
 
 
@@ -187,10 +190,13 @@ earlier frame).
         self.last_moved = True
         return step.affine
 
-    def update(self, image: np.ndarray, people: np.ndarray | None = None) -> MotionBox | None:
+    def update(self, image: np.ndarray, people: np.ndarray | None = None,
+               gray: np.ndarray | None = None) -> MotionBox | None:
         """Add the next frame (H, W, 3) BGR; return the motion box of the frame before it.
-        ``people``: (M, 4) xywh person boxes of a recent frame, kept out of the camera's estimate."""
-        gray = to_gray(image)
+        ``people``: (M, 4) xywh person boxes of a recent frame, kept out of the camera's estimate;
+        ``gray``: ``to_gray(image)`` when the caller has it already (it is not written to)."""
+        if gray is None:
+            gray = to_gray(image)
         if self.params.blur_sigma > 0:
             gray = cv2.GaussianBlur(gray, (0, 0), self.params.blur_sigma)
         if self._grays and self._grays[-1].shape != gray.shape:

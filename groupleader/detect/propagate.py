@@ -63,6 +63,40 @@ def chain_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return np.array(sorted(out), dtype=int).reshape(-1, 2)
 
 
+def group_medians(values: np.ndarray, groups: np.ndarray, n: int, min_count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-group column medians: ((n, D) medians, (n,) bool groups with at least ``min_count`` rows).
+
+    values: (P, D) float rows; groups: (P,) ints in [0, n), the group of each row. A group's
+    median is ``np.median(values[groups == k], axis=0)`` to the bit but for the sign of a zero
+    (the middle value, or the mean of the two middle values in the values' dtype), found for
+    every group from one sort instead of one ``np.median`` call per group (a box's corners
+    between keyframes: the loop over boxes cost more than the median itself). A group with
+    fewer than ``min_count`` rows gets 0 and False.
+    """
+    values = np.asarray(values)
+    groups = np.asarray(groups, dtype=np.int64)
+    d = values.shape[1]
+    counts = np.bincount(groups, minlength=n)[:n] if len(groups) else np.zeros(n, np.int64)
+    ok = counts >= max(1, min_count)
+    out = np.zeros((n, d), values.dtype if len(values) else np.float64)
+    if not ok.any():
+        return out, ok
+    if np.isnan(values).any():  # np.median's NaN rule, group by group (never seen from LK)
+        for k in np.flatnonzero(ok):
+            out[k] = np.median(values[groups == k], axis=0)
+        return out, ok
+    starts = np.cumsum(counts) - counts
+    c = counts[ok]
+    lo, hi = starts[ok] + (c - 1) // 2, starts[ok] + c // 2
+    two = values.dtype.type(2)
+    for j in range(d):
+        v = values[np.lexsort((values[:, j], groups)), j]
+        # np.median takes the mean of the middle pair in the values' dtype; for odd counts lo == hi
+        # and the mean of one value is that value.
+        out[ok, j] = np.where(lo == hi, v[lo], (v[lo] + v[hi]) / two)
+    return out, ok
+
+
 class BoxPropagator:
     """Moves the boxes of one frame onto the next; call :meth:`update` on every frame between
     detections (empty detections allowed).
@@ -164,10 +198,9 @@ class PointChain:
             new, good = self._p.follow(previous, current, self._points[live])
             self._points[live] = new
             self._alive[live[~good]] = False
-        for k in range(len(self._shift)):
-            mine = self._alive & (self._owner == k)
-            if mine.sum() >= p.lk_min_points:
-                self._shift[k] = np.median(self._points[mine] - self._origin[mine], axis=0)
+        shift, ok = group_medians(self._points[self._alive] - self._origin[self._alive],
+                                  self._owner[self._alive], len(self._shift), p.lk_min_points)
+        self._shift[ok] = shift[ok]
         out = self._start.xywh.copy()
         out[:, :2] += self._shift
         return Detections(out, self._start.scores.copy())

@@ -52,6 +52,7 @@ class InFlight:
     key: bool  # HOG runs on this frame; otherwise boxes come from the strategy
     future: Future | None = None
     scan: Scan | None = None  # where HOG looked (``detect_regions = people``), once known
+    gray: np.ndarray | None = None  # (H, W) uint8 grey of the full frame, when the caller has it
 
 
 def hog_detect(people: PeopleDetector, regions: str) -> Detect:
@@ -95,9 +96,12 @@ class Strategy:
         self.pending: deque[InFlight] = deque()
         self.position = 0  # frames submitted so far
 
-    def submit(self, frame: Frame, box: MotionBox | None, mask: np.ndarray | None) -> Released:
-        """Take the next frame; yields the frames whose detections are now known."""
-        item = InFlight(frame, box, mask, is_keyframe(self.position, self.params.detect_every))
+    def submit(self, frame: Frame, box: MotionBox | None, mask: np.ndarray | None,
+               gray: np.ndarray | None = None) -> Released:
+        """Take the next frame; yields the frames whose detections are now known. ``gray``: the
+        frame's (H, W) grey when the caller already made it (the motion stage), so it is not
+        converted twice."""
+        item = InFlight(frame, box, mask, is_keyframe(self.position, self.params.detect_every), gray=gray)
         self.position += 1
         if item.key and self.executor is not None:
             if self.planner is not None:  # waits for the keyframe before on its thread
@@ -117,10 +121,14 @@ class Strategy:
         if self.executor is not None:
             self.executor.shutdown(wait=True, cancel_futures=True)
 
-    def gray(self, image: np.ndarray) -> np.ndarray:
-        """(H, W, 3) BGR -> the grey frame boxes are carried on: (H, W) uint8, or reduced by
-        ``propagate_scale`` (area interpolation), on which boxes are scaled by the same factor."""
-        gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    def gray(self, item: InFlight) -> np.ndarray:
+        """The grey frame boxes are carried on: (H, W) uint8 (the item's own grey, or its (H, W, 3)
+        BGR image converted), or reduced by ``propagate_scale`` (area interpolation), on which
+        boxes are scaled by the same factor."""
+        gray = item.gray
+        item.gray = None  # held only until used: the interpolator keeps its own reference
+        if gray is None:
+            gray = cv2.cvtColor(item.frame.image, cv2.COLOR_BGR2GRAY)
         s = self.params.propagate_scale
         return gray if s == 1 else cv2.resize(gray, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
 
@@ -162,7 +170,7 @@ class Propagate(Strategy):
         gray = None
         if self.propagator is not None:
             with self.clock("propagate"):
-                gray = self.gray(item.frame.image)
+                gray = self.gray(item)
         if item.key:
             dets = self.hog(item)
         elif self.propagator is not None:
@@ -187,7 +195,7 @@ class Interpolate(Strategy):
     def _settle(self, item: InFlight) -> Released:
         s = self.params.propagate_scale
         with self.clock("propagate"):
-            gray = self.gray(item.frame.image)
+            gray = self.gray(item)
             if not item.key:
                 done = self.interpolator.add(item, gray)
         if item.key:

@@ -36,7 +36,7 @@ from groupleader.core.params import to_dict
 from groupleader.core.progress import progress_bar
 from groupleader.core.types import LEADER, Frame, FrameResult, MotionBox
 from groupleader.detect import detectors
-from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate
+from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate, to_gray
 from groupleader.detect.noise import effective_denoise
 from groupleader.detect.people import PeopleDetector
 from groupleader.detect.resolution import reduce_frames, to_input_pixels
@@ -251,6 +251,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     strategy = make_strategy(sched, people=people, clock=clock)
     source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
     previous: Frame | None = None  # the frame whose motion box needs the next one
+    previous_gray: np.ndarray | None = None  # its grey, made once for the motion stage and the strategy
     try:
         try:
             while True:
@@ -259,7 +260,8 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                 if frame is None:
                     break
                 with clock("motion"):
-                    box = motion.update(frame.image, seen_people[0])  # the box of the previous frame
+                    gray = to_gray(frame.image)
+                    box = motion.update(frame.image, seen_people[0], gray=gray)  # the box of the previous frame
                     if motion.last_step is not None:
                         cameras[frame.index] = (motion.last_step, motion.last_moved)
                         if motion.last_moved:
@@ -269,21 +271,21 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                         steady[frame.index] = to_first
                 if previous is not None:
                     before, previous = previous, None  # never submitted twice, even on failure
-                    yield from consume(strategy.submit(before, box, motion.last_mask))
-                previous = frame
+                    yield from consume(strategy.submit(before, box, motion.last_mask, previous_gray))
+                previous, previous_gray = frame, gray
         except (Exception, KeyboardInterrupt):
             # A source failing part-way (or Ctrl-C): release what was computed, then re-raise, so
             # the writers keep every frame decoded before the failure.
             try:
                 if previous is not None:
-                    yield from consume(strategy.submit(previous, None, None))
+                    yield from consume(strategy.submit(previous, None, None, previous_gray))
                 yield from consume(strategy.flush())
             except Exception:  # the frames in flight failed too: keep what was released
                 pass
             yield from finish(roles.flush())
             raise
         if previous is not None:
-            yield from consume(strategy.submit(previous, None, None))
+            yield from consume(strategy.submit(previous, None, None, previous_gray))
         yield from consume(strategy.flush())
         yield from finish(roles.flush())
     finally:
