@@ -190,6 +190,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     waiting: dict[int, tuple[Frame, list]] = {}  # frames the role logic has not released yet
     motion_boxes: dict[int, object] = {}
     masks: dict[int, np.ndarray | None] = {}  # motion masks of those frames, for the leader's checks
+    grays: dict[int, np.ndarray] = {}  # their grey frames (made once, in the frame loop), for the leader
     scans: dict[int, tuple] = {}  # the crops HOG scanned on keyframes (``detect_regions = people``)
 
     def consume(released_by_strategy) -> Iterator[FrameResult]:
@@ -232,8 +233,9 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                     box = tuple(map(float, dets.xywh[is_leader][0])) if is_leader.any() else None
                     tid = int(dets.track_ids[is_leader][0]) if is_leader.any() else None
                     state = leader.update(frame, box, track_id=tid, detections=dets, mask=masks.get(index),
-                                          camera=step.affine if moved else None)
+                                          camera=step.affine if moved else None, gray=grays.get(index))
             masks.pop(index, None)
+            grays.pop(index, None)
             camera = None if step is None else (int(moved), step.scale, step.rotation_deg, float(step.affine[0, 2]),
                                                 float(step.affine[1, 2]), step.inliers)
             yield to_input_pixels(FrameResult(frame, motion_boxes.pop(index, None), dets, history, state,
@@ -261,6 +263,8 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                     break
                 with clock("motion"):
                     gray = to_gray(frame.image)
+                    if leader is not None:
+                        grays[frame.index] = gray
                     box = motion.update(frame.image, seen_people[0], gray=gray)  # the box of the previous frame
                     if motion.last_step is not None:
                         cameras[frame.index] = (motion.last_step, motion.last_moved)

@@ -335,7 +335,7 @@ class LeaderTracker:
 
     def update(self, frame: Frame, leader_box: Box | None, *, track_id: int | None = None,
                detections: Detections | None = None, mask: np.ndarray | None = None,
-               camera: np.ndarray | None = None) -> LeaderState:
+               camera: np.ndarray | None = None, gray: np.ndarray | None = None) -> LeaderState:
         """Advance one frame.
 
         leader_box: the (x, y, w, h) of the box the role logic calls leader on this frame, else
@@ -343,9 +343,11 @@ class LeaderTracker:
         boxes of the frame (detected or propagated) with their track ids and roles; mask: the
         frame's (H, W) motion mask. Without ``detections`` (and ``mask``) only the PSR is checked.
         camera: the camera's motion from the frame before (2x3 affine; None: still), taken out of
-        the heading.
+        the heading. gray: the frame's (H, W) grey when the caller has it (the pipeline makes one
+        per frame), else converted here; it is kept for the next frame's heading, not written to.
         """
-        gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
+        if gray is None:
+            gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
         prev, self._prev_gray = self._prev_gray, gray
         if leader_box is not None:
             leader_box = tuple(float(v) for v in leader_box)
