@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
+from groupleader.core.types import Detections
 from groupleader.detect.motion import box_motion
-from groupleader.detect.propagate import group_medians
+from groupleader.detect.params import PipelineParams
+from groupleader.detect.propagate import BoxPropagator, PointChain, SegmentInterpolator, group_medians
 
 
 def _median_loop(values, groups, n, min_count):
@@ -47,8 +50,6 @@ def test_group_medians_known_case():
 
 def _box_motion_loop(mask, xywh):
     """``box_motion`` as a loop over boxes with Python's round() (the reference)."""
-    import cv2
-
     out = np.zeros(len(xywh))
     integral = cv2.integral((mask > 0).astype(np.uint8))
     h, w = mask.shape
@@ -70,3 +71,45 @@ def test_box_motion_matches_the_loop():
     got = box_motion(mask, boxes)
     assert got.tobytes() == _box_motion_loop(mask, boxes).tobytes()
     assert box_motion(mask, np.zeros((0, 4))).shape == (0,)
+
+
+def test_backward_chain_stops_where_its_boxes_are_not_kept():
+    """A box found only at the later keyframe, not confident, is kept on the half of the frames
+    next to it: those frames get exactly the boxes of the chain carried all the way back, the
+    others none, and the chain is not stepped onto them."""
+    rng = np.random.default_rng(5)
+    big = cv2.GaussianBlur((rng.random((320, 440)) * 255).astype(np.uint8), (0, 0), 2)
+    frames = [np.ascontiguousarray(big[40 - t:280 - t, 60 - 2 * t:380 - 2 * t]) for t in range(7)]
+    params = PipelineParams(detect_every=6, propagate="interpolate")
+    start = Detections(np.array([[100.0, 60.0, 40.0, 100.0]]), np.array([2.0]))
+    lone = np.array([[220.0, 90.0, 30.0, 60.0]])  # at frame 6 only, margin 0.5 < interp_confident
+    end = Detections(np.concatenate([start.xywh + [12, 6, 0, 0], lone]), np.array([2.0, 0.5]))
+    interp = SegmentInterpolator(params=params)
+    interp.close(0, frames[0], start)
+    for t in range(1, 6):
+        interp.add(t, frames[t])
+    steps = []
+    original = PointChain.step
+
+    def counted(self, previous, current):
+        steps.append(current is not None)
+        return original(self, previous, current)
+
+    PointChain.step = counted
+    try:
+        done = dict(interp.close(6, frames[6], end))
+    finally:
+        PointChain.step = original
+    # The reference: the lone box carried back over every held frame.
+    chain = PointChain(frames[6], Detections(lone, np.array([0.5])), propagator=BoxPropagator(params=params))
+    reference, cur = {}, frames[6]
+    for t in range(5, 0, -1):
+        reference[t], cur = chain.step(cur, frames[t]), frames[t]
+    for t in range(1, 6):
+        got = done[t].xywh
+        if 2 * t >= 6:
+            assert len(got) == 2 and got[1].tobytes() == reference[t].xywh[0].tobytes()
+        else:
+            assert len(got) == 1
+    # One forward step onto frame 6, then the backward chain onto frames 5, 4 and 3 only.
+    assert len(steps) == 1 + 3

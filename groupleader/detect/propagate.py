@@ -318,15 +318,23 @@ class SegmentInterpolator:
         p = self.params
         span = len(held) + 1  # L
         pairs, only0, only1 = pairing
-        # t1's unpaired boxes carried backward, frame by frame, onto the held frames.
+        sure0 = start.scores[only0] >= p.interp_confident
+        sure1 = dets.scores[only1] >= p.interp_confident
+        # t1's unpaired boxes carried backward, frame by frame, onto the held frames; only as far
+        # as a box is kept: the half next to t1 (2 o >= L), unless one of them is confident. The
+        # frames before get none of them, so the chain stops there (Lucas-Kanade is most of the
+        # cost of interpolation; the boxes of every frame are the same as carried all the way).
         backward: list[Detections] = [Detections.empty()] * len(held)
         if len(only1):
             chain, cur_gray = PointChain(gray, Detections(dets.xywh[only1], dets.scores[only1]),
                                          propagator=self.propagator), gray
+            first = 0 if sure1.any() else (span + 1) // 2 - 1  # the first held index with 2 (i + 1) >= L
+            unused = Detections(dets.xywh[only1][:0], dets.scores[only1][:0])
             for i in range(len(held) - 1, -1, -1):
+                if i < first:
+                    backward[i] = unused  # no box of it is kept on this frame (keep1 below is all False)
+                    continue
                 backward[i], cur_gray = chain.step(cur_gray, held[i][1]), held[i][1]
-        sure0 = start.scores[only0] >= p.interp_confident
-        sure1 = dets.scores[only1] >= p.interp_confident
         out = []
         for i, fw in enumerate(forward[:-1]):
             o = i + 1
@@ -338,7 +346,8 @@ class SegmentInterpolator:
             boxes.append(fw.xywh[only0][keep0])
             scores.append(fw.scores[only0][keep0])
             keep1 = sure1 | near1
-            boxes.append(backward[i].xywh[keep1])
-            scores.append(backward[i].scores[keep1])
+            carried = backward[i]
+            boxes.append(carried.xywh[keep1] if len(carried) else carried.xywh)
+            scores.append(carried.scores[keep1] if len(carried) else carried.scores)
             out.append(Detections(np.concatenate(boxes).reshape(-1, 4), np.concatenate(scores)))
         return out
