@@ -36,7 +36,7 @@ from groupleader.core.params import to_dict
 from groupleader.core.progress import progress_bar
 from groupleader.core.types import LEADER, Frame, FrameResult, MotionBox
 from groupleader.detect import detectors
-from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate
+from groupleader.detect.motion import MotionDetector, box_motion, effective_compensate, to_gray
 from groupleader.detect.noise import effective_denoise
 from groupleader.detect.people import PeopleDetector
 from groupleader.detect.resolution import reduce_frames, to_input_pixels
@@ -190,6 +190,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     waiting: dict[int, tuple[Frame, list]] = {}  # frames the role logic has not released yet
     motion_boxes: dict[int, object] = {}
     masks: dict[int, np.ndarray | None] = {}  # motion masks of those frames, for the leader's checks
+    grays: dict[int, np.ndarray] = {}  # their grey frames (made once, in the frame loop), for the leader
     scans: dict[int, tuple] = {}  # the crops HOG scanned on keyframes (``detect_regions = people``)
 
     def consume(released_by_strategy) -> Iterator[FrameResult]:
@@ -232,8 +233,9 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                     box = tuple(map(float, dets.xywh[is_leader][0])) if is_leader.any() else None
                     tid = int(dets.track_ids[is_leader][0]) if is_leader.any() else None
                     state = leader.update(frame, box, track_id=tid, detections=dets, mask=masks.get(index),
-                                          camera=step.affine if moved else None)
+                                          camera=step.affine if moved else None, gray=grays.get(index))
             masks.pop(index, None)
+            grays.pop(index, None)
             camera = None if step is None else (int(moved), step.scale, step.rotation_deg, float(step.affine[0, 2]),
                                                 float(step.affine[1, 2]), step.inliers)
             yield to_input_pixels(FrameResult(frame, motion_boxes.pop(index, None), dets, history, state,
@@ -251,6 +253,7 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
     strategy = make_strategy(sched, people=people, clock=clock)
     source = prefetch(frames, ahead=sched.decode_ahead) if sched.decode_ahead > 0 else frames
     previous: Frame | None = None  # the frame whose motion box needs the next one
+    previous_gray: np.ndarray | None = None  # its grey, made once for the motion stage and the strategy
     try:
         try:
             while True:
@@ -259,7 +262,10 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                 if frame is None:
                     break
                 with clock("motion"):
-                    box = motion.update(frame.image, seen_people[0])  # the box of the previous frame
+                    gray = to_gray(frame.image)
+                    if leader is not None:
+                        grays[frame.index] = gray
+                    box = motion.update(frame.image, seen_people[0], gray=gray)  # the box of the previous frame
                     if motion.last_step is not None:
                         cameras[frame.index] = (motion.last_step, motion.last_moved)
                         if motion.last_moved:
@@ -269,21 +275,21 @@ def _stages(frames: Iterator[Frame], params: AnalyzeParams, *, stage_times: dict
                         steady[frame.index] = to_first
                 if previous is not None:
                     before, previous = previous, None  # never submitted twice, even on failure
-                    yield from consume(strategy.submit(before, box, motion.last_mask))
-                previous = frame
+                    yield from consume(strategy.submit(before, box, motion.last_mask, previous_gray))
+                previous, previous_gray = frame, gray
         except (Exception, KeyboardInterrupt):
             # A source failing part-way (or Ctrl-C): release what was computed, then re-raise, so
             # the writers keep every frame decoded before the failure.
             try:
                 if previous is not None:
-                    yield from consume(strategy.submit(previous, None, None))
+                    yield from consume(strategy.submit(previous, None, None, previous_gray))
                 yield from consume(strategy.flush())
             except Exception:  # the frames in flight failed too: keep what was released
                 pass
             yield from finish(roles.flush())
             raise
         if previous is not None:
-            yield from consume(strategy.submit(previous, None, None))
+            yield from consume(strategy.submit(previous, None, None, previous_gray))
         yield from consume(strategy.flush())
         yield from finish(roles.flush())
     finally:
