@@ -48,16 +48,16 @@ DATA = ROOT.parent / "shared" / "datasets" / "opentraj-groups"
 SEQUENCES = {"ETH": "biwi_eth", "Hotel": "biwi_hotel", "Zara01": "ucy_zara01"}
 OUT = Path("/tmp/groups/bench")
 #: The link settings tried by --grid (RoleParams fields of ``ours``; the first is the default):
-#: how near two people walk (``ours_near``, heights), how often they must be linked
-#: (``ours_affinity``) and how near two standing people must be (``ours_social``).
+#: how near two people walk or stand (``ours_near``, heights) and how often they must be linked
+#: (``ours_affinity``).
 GRID = [{}, {"ours_near": 0.7}, {"ours_affinity": 0.6}, {"ours_near": 0.7, "ours_affinity": 0.6},
-        {"ours_near": 0.55}, {"ours_near": 0.7, "ours_social": 0.9}]
-GRID_KEYS = ("ours_near", "ours_affinity", "ours_social")
+        {"ours_near": 0.55}]
+GRID_KEYS = ("ours_near", "ours_affinity")
 #: ``--grid pedestrians``: the ``ours`` logic itself (not the links wrapper) at the walking link
-#: of the links grid's best worst case (near 0.7, social 0.9), with standing side by side as no
+#: of the links grid's best worst case (near 0.7), with standing side by side as no
 #: evidence (``ours_standing_links``), no id stitching (``ours_stitch_gap`` 0) and the evidence
 #: a pair needs (``ours_min_common`` frames); params.PEDESTRIANS is the setting chosen here.
-_WALK = {"ours_near": 0.7, "ours_social": 0.9}
+_WALK = {"ours_near": 0.7}
 PEDESTRIAN_GRID = [dict(_WALK, **s) for s in (
     {}, {"ours_standing_links": False}, {"ours_stitch_gap": 0}, {"ours_min_common": 25},
     {"ours_standing_links": False, "ours_stitch_gap": 0},

@@ -227,11 +227,14 @@ def groups_on(released, frame: int) -> dict[int, int]:
 
 
 def test_standing_together_links_only_with_standing_links_on():
-    # Two people standing 100 px (0.5 heights) apart all along, never walking: a group by
-    # Hall's social distance (the default), nobody's group when standing is no evidence.
+    # Two people standing 100 px (0.5 heights) apart all along, never walking: a group (within
+    # ours_near, 0.9 heights), nobody's group when standing is no evidence.
     people = {1: person(200), 2: person(300)}
     on = groups_on(run(people, 120), 100)
     assert on[1] == on[2] >= 0
+    # Standing is judged at the walking distance: 220 px (1.1 heights) apart is no group.
+    apart = groups_on(run({1: person(200), 2: person(420)}, 120), 100)
+    assert apart == {1: -1, 2: -1}
     off = groups_on(run(people, 120, params=RoleParams(mode="ours", ours_standing_links=False)), 100)
     assert off == {1: -1, 2: -1}
 

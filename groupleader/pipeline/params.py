@@ -32,7 +32,7 @@ FAST = {"pipeline.detect_every": 6, "pipeline.propagate": "interpolate", "headin
 #: Groups and roles come from each pair judged on its whole common time (``tracks.groups=pairs``,
 #: docs/notebook/2026-12-17-lab-notebook.md "Groups on trajectories: pairs in a crowd"); ``--set tracks.groups=logic``
 #: gives the frame-by-frame ``ours`` logic with the link settings above. Explicit ``--set`` wins.
-PEDESTRIANS = {"roles.ours_near": 0.7, "roles.ours_social": 0.9, "roles.ours_standing_links": False,
+PEDESTRIANS = {"roles.ours_near": 0.7, "roles.ours_standing_links": False,
                "roles.ours_min_common": 25, "roles.ours_stitch_gap": 0, "tracks.groups": "pairs",
                "tracks.sample_seconds": 0.4}
 

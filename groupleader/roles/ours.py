@@ -10,7 +10,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly
   (``ours_affinity``) near (bottom-centre distance <= ``ours_near`` mean heights, heights within
   ``ours_height_ratio``) and co-moving (velocity difference small, at one depth by their heights
-  and image speeds; both standing within ``ours_social`` counts, ``ours_standing_links``); a
+  and image speeds; both standing that near counts, ``ours_standing_links``); a
   linked pair still in step up to ``ours_keep_apart`` heights apart keeps its link (a file of
   visitors stretches behind its guide). Groups merge by average linkage
   (``ours_group_linkage``), so one link cannot chain strangers into a group. A link to someone
@@ -24,7 +24,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
 * **Persons, not track ids**: a track id split in two continues one person's evidence
   (``ours_stitch``), and a track id that jumps onto another box starts a new one (``ours_jump``).
 * **Cameraman** (6.4): a group mover who is not following: the first to start, with an early
-  speed ``ours_cam_speed_ratio`` times different from the others', or the last to start, a
+  speed ``ours_height_ratio`` times the others' or more, or the last to start, a
   velocity window (``ours_velocity_frames``) after the first and last in line. He is a
   non-member (4.2).
 * **Leader**, in this order: the initiator (paper 4.2: the leader "initiates the movement"),

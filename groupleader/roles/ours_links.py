@@ -31,7 +31,7 @@ class PairLinks:
         walking in step further apart than ``ours_near`` (up to ``ours_keep_apart``)."""
         key = (min(a.tid, b.tid), max(a.tid, b.tid))
         keep = self.p.ours_keep_apart if key in self.linked else 0.0
-        if dist > max(self.p.ours_near, self.p.ours_social, keep):
+        if dist > max(self.p.ours_near, keep):
             return 0
         if a.velocity is None or b.velocity is None:
             # Two strangers crossing are near for a few frames before either has a velocity;

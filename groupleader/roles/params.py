@@ -12,9 +12,9 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
                  "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
-                 "ours_near:>=0 ours_social:>=0 ours_height_ratio:>=1 "
+                 "ours_near:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
-                 "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
+                 "ours_min_common:>=0 ours_front_share:0..1 "
                  "ours_primary_margin:>=0 "
                  "ours_turn_height:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
@@ -88,12 +88,18 @@ class RoleParams:
     #: Two onsets within this many frames are simultaneous (the paper's Video 3: no initiator).
     ours_onset_tie: int = 3
     #: Near: bottom-centre distance at most this many mean heights, about 1.5 m for 1.7 m people
-    #: (Hall's personal distance ends at 1.2 m; annotations/PROTOCOL.md R1 uses 1.5 m).
+    #: (Hall's personal distance ends at 1.2 m; annotations/PROTOCOL.md R1 uses 1.5 m). Walking
+    #: together, standing together (``ours_standing_links``) and a member closing in on the group
+    #: are all judged at this distance: ``ours_social`` (1.25 heights, Hall's social distance, for
+    #: the last two) went in the third pass of docs/notebook/2026-12-24-fewer-knobs.md, where
+    #: judging them at 0.9 lost nothing on the suite's report split.
     ours_near: float = 0.9
-    #: People standing still are together up to this many heights apart (Hall's social distance
-    #: reaches 2.1 m, 1.25 heights); so is a member closing in on the group (joining it).
-    ours_social: float = 1.25
-    #: ... and box heights within this ratio (people at other depths are not together).
+    #: ... and box heights within this ratio (people at other depths are not together). The one
+    #: ratio at which two people's image measures count as different: heights and image speeds
+    #: for another depth (``_one_depth``), and the cameraman's early speed against the group's
+    #: (below; ``ours_cam_speed_ratio``, 1.25, until the third pass of
+    #: docs/notebook/2026-12-24-fewer-knobs.md: 1.4 changed no run of the suite or of the
+    #: synthetic seeds).
     ours_height_ratio: float = 1.4
     #: Co-moving: velocity difference at most max(``ours_min_speed``, this x mean speed),
     #: heights/frame (below walking speed a velocity is HOG's jitter, so that is the floor).
@@ -103,12 +109,12 @@ class RoleParams:
     #: Affinity needed for a group link, and common frames needed before it counts.
     ours_affinity: float = 0.4  # tuned (0.35-0.5 tried)
     ours_min_common: int = 8
-    #: Cameraman rule (6.4), leading: onset before the group's others and an early speed this
-    #: many times different from theirs ("starts moving earlier than the leader and even faster").
-    #: Trailing: onset ``ours_velocity_frames`` (0.5 s at 25 fps) or more after the leader's and
-    #: last in line (members here follow 4-9 frames after the guide; two onsets closer than one
-    #: velocity window are not told apart by the velocities they are measured with).
-    ours_cam_speed_ratio: float = 1.25
+    # Cameraman rule (6.4; no field of its own), leading: onset ``ours_onset_tie`` frames before
+    # the group's others and an early speed ``ours_height_ratio`` times theirs or more ("starts
+    # moving earlier than the leader and even faster"). Trailing: onset ``ours_velocity_frames``
+    # (0.5 s at 25 fps) or more after the leader's and last in line (members here follow 4-9
+    # frames after the guide; two onsets closer than one velocity window are not told apart by
+    # the velocities they are measured with).
     #: Front-most in the walking direction by at least this many heights (PROTOCOL.md R3: a
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
@@ -164,9 +170,8 @@ class RoleParams:
     #: a pair the leader, back to the frames where the first still walked ahead of him
     #: (docs/notebook/2026-12-17-lab-notebook.md "Role stability: evidence only once walking directions are known").
     ours_front_quorum: float = 0.67
-    #: Two people standing within ``ours_social`` of each other count as linked on that frame
-    #: (Hall's social distance: a group listening to its guide), as do people near each other
-    #: before their velocities are known. False: those frames are no evidence either way, so
+    #: Two people standing within ``ours_near`` of each other count as linked on that frame
+    #: (a group listening to its guide). False: those frames are no evidence either way, so
     #: only walking together links; on surveillance trajectories
     #: strangers wait side by side (ours: measured in docs/notebook/2026-12-17-lab-notebook.md "Groups on
     #: trajectories: standing people and the person tracker on video").
