@@ -162,8 +162,13 @@ def test_interrupted_analyze_keeps_partial_results(tmp_path, sig):
         cv2.imwrite(str(folder / f"{k:04d}.png"), moving_square(k % 60, size=(240, 320)))
     out = tmp_path / "run"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    # A shell starts a background job with SIGINT ignored and children inherit that (POSIX: a
+    # process started with SIGINT ignored keeps it ignored, so Python installs no handler): a
+    # suite run with `pytest &` would then see the run finish instead of being interrupted.
+    # The child gets the default disposition, as a run started from a terminal has.
     proc = subprocess.Popen([sys.executable, "-m", "groupleader", "analyze", str(folder), "--out", str(out),
-                             "-q", "--no-video"], env=env, stderr=subprocess.PIPE, text=True)
+                             "-q", "--no-video"], env=env, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # Wait until the run is under way (its tables exist in the folder it is written into), then
     # interrupt it. The wait is bounded by time, not by a count of polls: on a loaded machine
     # the interpreter and OpenCV can take tens of seconds to start, and a signal that arrives
