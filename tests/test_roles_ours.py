@@ -92,6 +92,15 @@ def test_cameraman_starting_earlier_and_faster_is_not_the_leader():
         assert roles_on(released, f) == {1: NON_MEMBER, 2: LEADER, 3: MEMBER, 4: MEMBER}
 
 
+def test_cameraman_only_a_third_faster_is_still_the_cameraman():
+    # Filmed from a driving robot the cameraman's early image speed is only 1.25-1.4 times the
+    # group's (synthetic seed 111): 1.33x here (2.13 against 1.6 px a frame), 6 frames early.
+    people = {1: person(400, 450, moves=((10, 29, 2.13), (30, 95, 1.6))), 2: person(300, 442, moves=((16, 95, 1.6),)),
+              3: person(188, 424, moves=((20, 95, 1.6),)), 4: person(78, 458, moves=((22, 95, 1.6),))}
+    released = run(people, 110)
+    assert roles_on(released, 60) == {1: NON_MEMBER, 2: LEADER, 3: MEMBER, 4: MEMBER}
+
+
 def test_trailing_cameraman_with_a_long_onset_lag_is_a_non_member():
     # Transitory: the guide starts, visitors follow 5 and 8 frames later, the cameraman 16 later.
     people = {1: person(390, 442, moves=((10, 89, 1.8),)), 2: person(275, 422, moves=((15, 94, 1.8),)),

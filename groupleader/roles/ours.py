@@ -25,7 +25,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
 * **Persons, not track ids**: a track id split in two continues one person's evidence
   (``ours_stitch``), and a track id that jumps onto another box starts a new one (``ours_jump``).
 * **Cameraman** (6.4): a group mover who is not following: the first to start, with an early
-  speed ``ours_height_ratio`` times the others' or more, or the last to start, a
+  speed ``ours_cam_speed_ratio`` times the others' or more, or the last to start, a
   velocity window (``ours_velocity_frames``) after the first and last in line. He is a
   non-member (4.2).
 * **Leader**, in this order: the initiator (paper 4.2: the leader "initiates the movement"),

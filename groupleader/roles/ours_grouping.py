@@ -129,9 +129,7 @@ class Grouping:
         lead = self.tracks[first[1]].early_speed
         if second[0] - first[0] >= self.p.ours_onset_tie and lead is not None and speeds:
             ratio = lead / max(float(np.median(speeds)), 1e-9)
-            # "earlier than the leader and even faster": faster by the ratio that tells two image
-            # measures apart (heights, speeds: ours_height_ratio)
-            if ratio >= self.p.ours_height_ratio:
+            if ratio >= self.p.ours_cam_speed_ratio:  # "earlier than the leader and even faster"
                 cams.add(first[1])
                 known = known[1:]
         last = known[-1]

@@ -14,7 +14,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
                  "ours_near:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
-                 "ours_min_common:>=0 ours_front_share:0..1 "
+                 "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_primary_margin:>=0 "
                  "ours_turn_height:>=0")
 _ranges("tracks", "body_height:>0 units_per_metre:>0 box_aspect:>0 max_gap:>=1 motion_share:>=0 fps:>0 "
@@ -94,12 +94,8 @@ class RoleParams:
     #: the last two) went in the third pass of docs/notebook/2026-12-24-fewer-knobs.md, where
     #: judging them at 0.9 lost nothing on the suite's report split.
     ours_near: float = 0.9
-    #: ... and box heights within this ratio (people at other depths are not together). The one
-    #: ratio at which two people's image measures count as different: heights and image speeds
-    #: for another depth (``_one_depth``), and the cameraman's early speed against the group's
-    #: (below; ``ours_cam_speed_ratio``, 1.25, until the third pass of
-    #: docs/notebook/2026-12-24-fewer-knobs.md: 1.4 changed no run of the suite or of the
-    #: synthetic seeds).
+    #: ... and box heights within this ratio (people at other depths are not together): heights
+    #: and image speeds for another depth (``_one_depth``).
     ours_height_ratio: float = 1.4
     #: Co-moving: velocity difference at most max(``ours_min_speed``, this x mean speed),
     #: heights/frame (below walking speed a velocity is HOG's jitter, so that is the floor).
@@ -109,12 +105,16 @@ class RoleParams:
     #: Affinity needed for a group link, and common frames needed before it counts.
     ours_affinity: float = 0.4  # tuned (0.35-0.5 tried)
     ours_min_common: int = 8
-    # Cameraman rule (6.4; no field of its own), leading: onset ``ours_onset_tie`` frames before
-    # the group's others and an early speed ``ours_height_ratio`` times theirs or more ("starts
-    # moving earlier than the leader and even faster"). Trailing: onset ``ours_velocity_frames``
-    # (0.5 s at 25 fps) or more after the leader's and last in line (members here follow 4-9
-    # frames after the guide; two onsets closer than one velocity window are not told apart by
-    # the velocities they are measured with).
+    #: Cameraman rule (6.4), leading: onset ``ours_onset_tie`` frames before the group's others
+    #: and an early speed this many times theirs or more ("starts moving earlier than the leader
+    #: and even faster"). Trailing: onset ``ours_velocity_frames`` (0.5 s at 25 fps) or more after
+    #: the leader's and last in line (members here follow 4-9 frames after the guide; two onsets
+    #: closer than one velocity window are not told apart by the velocities they are measured
+    #: with). Folding it into ``ours_height_ratio`` (1.4) changed no run of the suite or of the
+    #: synthetic seeds 10-12 and 100/101, but lost a cameraman filmed from a driving robot
+    #: (synthetic seed 111, never tuned on: 100 -> 25 %), whose early speed is 1.25-1.4 times
+    #: the group's there: kept.
+    ours_cam_speed_ratio: float = 1.25
     #: Front-most in the walking direction by at least this many heights (PROTOCOL.md R3: a
     #: quarter of a box height) on at least this share of the group's moving frames = leader.
     ours_front_margin: float = 0.25
