@@ -93,6 +93,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         # track id that jumps onto another person starts a new one.
         self._person_of: dict[int, int] = {}  # matcher track id -> person id
         self._carried_since: dict[int, int] = {}  # matcher track id -> first frame it carried that person
+        self._resumed: dict[int, tuple[int, int]] = {}  # track id back after a long gap -> (frame, person on trial)
         self._next_person = 1
         self.linked: set[tuple[int, int]] = set()  # pairs linked now (affinity hysteresis)
         self._contradicted: dict[tuple[int, int], int] = {}  # link -> its unseen person (ours_links)
@@ -185,6 +186,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
             dead_people = set(gone)
             self._person_of = {t: p for t, p in self._person_of.items() if p not in dead_people}
             self._carried_since = {t: f for t, f in self._carried_since.items() if t in self._person_of}
+            self._resumed = {t: v for t, v in self._resumed.items() if t in self._person_of}
             self.linked = {k for k in self.linked if k[0] not in dead_people and k[1] not in dead_people}
             for t in gone:
                 self.group_of.pop(t, None)

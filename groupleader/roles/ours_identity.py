@@ -90,6 +90,7 @@ class PersonIdentity:
         # candidate to stitch it back to (held to the whole history instead of the recent
         # heights, it could be taken back on the frame it left).
         left: dict[int, int] = {}
+        held = {self._person_of.get(t) for t in tids.tolist()}  # persons whose own id is on this frame
         for k, tid in enumerate(tids.tolist()):
             pid = self._person_of.get(tid)
             ev = self.tracks.get(pid) if pid is not None else None
@@ -97,6 +98,18 @@ class PersonIdentity:
             if (ev is not None and pid not in taken
                     and self._predicted_gap(ev, boxes[k], frame, own=True, carried=carried) <= self.p.ours_jump
                     and not self._turned_back(ev, frame, boxes[k])):
+                if frame - ev.last_seen > self.p.ours_stitch_gap > 0:
+                    # Back after longer than a stitch would bridge: the matcher kept the id
+                    # through a gap no person is followed across, so it holds its person on
+                    # trial for this sighting and the next (``_retake``).
+                    self._resumed[int(tid)] = (frame, pid)
+                trial = self._resumed.get(int(tid))
+                if trial is not None and (trial[1] != pid or frame > trial[0]):
+                    del self._resumed[int(tid)]  # the second sighting is the trial's last
+                if trial is not None and trial[1] == pid and self._retake(k, pid, frame, trial[0], boxes, out, taken, held):
+                    self._resumed.pop(int(tid), None)
+                    self._carry(int(tid), int(out[k]), frame)
+                    continue
                 out[k] = pid
                 taken.add(pid)
                 continue
@@ -121,6 +134,34 @@ class PersonIdentity:
                 self._next_person += 1
             self._carry(int(tids[k]), int(out[k]), frame)
         return out
+
+    def _retake(self, k: int, pid: int, frame: int, since: int, boxes: np.ndarray, out: np.ndarray,
+                taken: set[int], held: set) -> bool:
+        """True when box ``k``, whose track id came back after more than ``ours_stitch_gap`` frames
+        and holds person ``pid`` on trial since ``since``, goes instead to a person lost within
+        the stitch window (unseen since before ``since``, and whose own id is not on this frame) whose predicted foot is within
+        ``ours_stitch`` heights of it (the nearest), as a new track id would (``out`` and
+        ``taken`` updated).
+
+        Judged on every frame of the trial (``ours_min_common`` frames), not only the first:
+        the id and the person it lost pass through the same box, and whether the lost person's
+        prediction falls within ``ours_stitch`` of it on one given frame is a few pixels of HOG
+        noise (on a mirrored PETS09-S3-MF1 at --fast the leader's was 0.55 on the frame the id
+        came back, 0.45 on the next; on the original a new id took her box at 0.50)."""
+        best = None
+        for q, ev in self.tracks.items():
+            if (q == pid or q in taken or q in held or ev.last_seen >= since
+                    or frame - ev.last_seen > self.p.ours_stitch_gap):
+                continue
+            gap = self._predicted_gap(ev, boxes[k], frame)
+            if gap <= self.p.ours_stitch and (best is None or gap < best[0]):
+                best = (gap, q)
+        if best is None:
+            return False
+        q = best[1]
+        out[k] = q
+        taken.add(q)
+        return True
 
     def _carry(self, tid: int, pid: int, frame: int) -> None:
         """Track id ``tid`` carries person ``pid`` from ``frame`` on (since then, if it did not already)."""
