@@ -333,3 +333,45 @@ def test_removed_ours_fields_are_unknown_parameters():
         res = CliRunner().invoke(cli, ["analyze", "missing.mp4", "--set", f"roles.{name}=1"])
         assert res.exit_code == 2, res.output
         assert f"unknown parameter 'roles.{name}'" in res.output and "Traceback" not in res.output
+
+
+def _resumed_id_scene(offsets: tuple[float, float], x0: float = 100.0):
+    """A walker (track id 1, from x ``x0``, 4 px/frame to the right) and a bystander (track id 2, standing at
+    x 200). The bystander's id is missed on frames 11-40 (longer than ``ours_stitch_gap``), the
+    walker's from frame 36 on; on frames 41 and 42 the matcher's id 2 comes back on the walker's
+    box, ``offsets`` heights behind where the walker should be. Returns the logic after frame 42."""
+    logic = OurRoles(params=RoleParams(mode="ours"))
+    rng = np.random.default_rng(3)
+    for f in range(1, 43):
+        ids, boxes = [], []
+        if f <= 35:
+            ids.append(1)
+            boxes.append([x0 + 4 * f - W / 2, 440 - H, W, H])
+        if f <= 10:
+            ids.append(2)
+            boxes.append([200 - W / 2, 440 - H, W, H])
+        if f >= 41:
+            ids.append(2)
+            boxes.append([x0 + 4 * f - offsets[f - 41] * H - W / 2, 440 - H, W, H])
+        xywh = np.array(boxes, float).reshape(-1, 4)
+        xywh[:, :2] += rng.uniform(-1, 1, (len(ids), 2))
+        logic.update(f, Detections(xywh, np.ones(len(ids)), np.array(ids, int),
+                                   motion=np.full(len(ids), 0.15)), None)
+        if f == 1:
+            walker = logic._person_of[1]
+        if f == 10:
+            bystander = logic._person_of[2]
+    return logic, walker, bystander
+
+
+def test_an_id_back_after_a_long_gap_on_a_lost_walkers_box_continues_the_walker():
+    # The walker's prediction is 0.55 heights from the box on the frame it comes back (just past
+    # ours_stitch 0.5) and 0.45 on the next: judged on one frame, a few pixels decide whether the
+    # box is the walker or the bystander whose id the matcher kept; on trial for two sightings
+    # it is the walker's on both of these and on the mirrored case (0.45 then 0.55).
+    for offsets in ((0.55, 0.45), (0.45, 0.55), (0.45, 0.45)):
+        logic, walker, bystander = _resumed_id_scene(offsets)
+        assert logic._person_of[2] == walker, offsets
+    # The id back where its bystander stood, the lost walker 2.3 heights away: it keeps its person.
+    logic, walker, bystander = _resumed_id_scene(((500 + 164 - 200) / H, (500 + 168 - 200) / H), x0=500)
+    assert logic._person_of[2] == bystander
