@@ -2,7 +2,9 @@
 
 A track id split in two (a re-detection after a gap) continues one person's evidence
 (``ours_stitch``); a track id that jumps onto another box starts a new person (``ours_jump``),
-and so does one that turned back at another depth (``ours_turn_height``). A part of
+and so does one that turned back at another depth (``ours_turn_height``). A track id back
+after more than ``ours_stitch_gap`` frames holds its person on trial for two sightings, on
+which a person lost within the window and predicted within ``ours_stitch`` takes its box. A part of
 :class:`groupleader.roles.ours.OurRoles`, which holds the state (``tracks``, ``_person_of``,
 ``_pending``, ``group_of``) these methods read and write.
 """
@@ -82,7 +84,8 @@ class PersonIdentity:
         A track id keeps its person while its box stays within ``ours_jump`` heights of where
         that person should be. A new track id, or one that jumped, continues a person unseen for
         at most ``ours_stitch_gap`` frames whose predicted foot is within ``ours_stitch`` heights
-        (nearest pairs first); otherwise it is a new person."""
+        (nearest pairs first); otherwise it is a new person. A track id back after more than
+        ``ours_stitch_gap`` frames unseen keeps its person on trial (``_retake``)."""
         out = np.full(len(tids), -1, int)
         taken: set[int] = set()
         fresh = []
