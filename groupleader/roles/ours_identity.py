@@ -142,15 +142,17 @@ class PersonIdentity:
                 taken: set[int], held: set) -> bool:
         """True when box ``k``, whose track id came back after more than ``ours_stitch_gap`` frames
         and holds person ``pid`` on trial since ``since``, goes instead to a person lost within
-        the stitch window (unseen since before ``since``, and whose own id is not on this frame) whose predicted foot is within
-        ``ours_stitch`` heights of it (the nearest), as a new track id would (``out`` and
-        ``taken`` updated).
+        the stitch window (unseen since before ``since``, her own id not on this frame) whose
+        predicted foot is within ``ours_stitch`` heights of it (the nearest), as a new track id
+        would (``out`` and ``taken`` updated).
 
-        Judged on every frame of the trial (``ours_min_common`` frames), not only the first:
-        the id and the person it lost pass through the same box, and whether the lost person's
-        prediction falls within ``ours_stitch`` of it on one given frame is a few pixels of HOG
-        noise (on a mirrored PETS09-S3-MF1 at --fast the leader's was 0.55 on the frame the id
-        came back, 0.45 on the next; on the original a new id took her box at 0.50)."""
+        Judged on the return and the next sighting, not only the first: the id and the person it
+        lost pass through the same box, and whether the lost person's prediction falls within
+        ``ours_stitch`` of it on one given frame is a few pixels of HOG noise (on a mirrored
+        PETS09-S3-MF1 at --fast the leader's was 0.55 on the frame the id came back and 0.50 on
+        the next; on the original a new id took her box at 0.50). Not longer: a person lost
+        within the window whom the returning id walks past many frames later is not her
+        (docs/notebook/2026-12-24-mirror-2.md, third pass)."""
         best = None
         for q, ev in self.tracks.items():
             if (q == pid or q in taken or q in held or ev.last_seen >= since
