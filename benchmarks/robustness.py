@@ -468,6 +468,18 @@ def render(records: list[dict], copies: list[str], sequences: list[str], modes: 
     return "\n".join(parts)
 
 
+def family_jobs(sequences: list[str], copies: list[str], **common) -> list[dict]:
+    """One job per (sequence, pixel family of ``copies``), each carrying ``common``: the copies of
+    one family share their pixels, so one job runs them all on one HOG cache."""
+    jobs = []
+    for s in sequences:
+        families: dict[str, list[str]] = {}
+        for c in copies:
+            families.setdefault(BY_NAME[c].family, []).append(c)
+        jobs += [{"sequence": s, "family": fam, "copies": members, **common} for fam, members in families.items()]
+    return jobs
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--manifest", type=Path, default=ROOT / "datasets" / "real.toml")
@@ -498,7 +510,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     from benchmarks.speed import machine
-    from benchmarks.stability import checked_arguments
+    from benchmarks.stability import checked_arguments, map_jobs
 
     extra, manifest, sequences = checked_arguments(args)
     names = [v.name for v in manifest.videos]
@@ -509,11 +521,7 @@ def main(argv: list[str] | None = None) -> int:
     # 1. the copies and their manifests (the original is the manifest's own entry)
     made = [{"manifest": str(args.manifest), "sequence": s, "copy": c, "cache": str(args.cache)}
             for c in copies if c != "original" for s in names]
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as pool:
-            facts = list(pool.map(make_copy, made))
-    else:
-        facts = [make_copy(j) for j in made]
+    facts = list(map_jobs(make_copy, made, args.jobs))
     manifests = {"original": str(args.manifest)}
     for c in copies:
         if c != "original":
@@ -523,14 +531,8 @@ def main(argv: list[str] | None = None) -> int:
 
     # 2. runs: one job per (sequence, pixel family); copies in the order --copies gives them (so
     # an interrupted suite has whole copies), the costliest sequence first within a copy
-    jobs = []
-    for s in sequences:
-        families: dict[str, list[str]] = {}
-        for c in copies:
-            families.setdefault(BY_NAME[c].family, []).append(c)
-        for fam, members in families.items():
-            jobs.append({"sequence": s, "family": fam, "copies": members, "manifests": manifests,
-                         "modes": args.modes, "speeds": args.speeds, "extra": extra, "cache": str(args.cache)})
+    jobs = family_jobs(sequences, copies, manifests=manifests, modes=args.modes, speeds=args.speeds, extra=extra,
+                       cache=str(args.cache))
     pixels = {(f["copy"], f["sequence"]): f["frames"] * f["size"][0] * f["size"][1] for f in facts}
     asked = list(dict.fromkeys(args.copies))
     jobs.sort(key=lambda j: (j["family"] == "original", min(asked.index(c) for c in j["copies"]),

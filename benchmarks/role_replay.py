@@ -28,7 +28,6 @@ import shutil
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -239,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
                      help="also the mirror agreement per sequence (needs --keep; CACHE: the suite's --cache)")
     args = ap.parse_args(argv)
     if args.cmd == "record":
-        from benchmarks.stability import checked_arguments
+        from benchmarks.stability import checked_arguments, map_jobs
 
         args.set, args.sequences = [], None
         extra, manifest, sequences = checked_arguments(args)
@@ -251,39 +250,21 @@ def main(argv: list[str] | None = None) -> int:
             if c != "original":
                 manifests[c] = str(robustness.write_manifest(args.cache, robustness.BY_NAME[c],
                                                              [f for f in facts if f["copy"] == c], args.manifest))
-        jobs = []
-        for s in sequences:
-            families: dict[str, list[str]] = {}
-            for c in args.copies:
-                families.setdefault(robustness.BY_NAME[c].family, []).append(c)
-            for fam, members in families.items():
-                jobs.append({"sequence": s, "family": fam, "copies": members, "manifests": manifests,
-                             "modes": ["ours"], "speeds": args.speeds, "extra": extra, "cache": str(args.cache),
-                             "rec": str(args.rec)})
-        records = []
+        jobs = robustness.family_jobs(sequences, args.copies, manifests=manifests, modes=["ours"], speeds=args.speeds,
+                                         extra=extra, cache=str(args.cache), rec=str(args.rec))
         # fast first within a family: the every-frame run reuses its HOG cache (robustness.py)
-        if args.jobs > 1:
-            with ProcessPoolExecutor(args.jobs) as pool:
-                for recs in pool.map(record_job, jobs):
-                    records += recs
-        else:
-            for job in jobs:
-                records += record_job(job)
+        records = [r for recs in map_jobs(record_job, jobs, args.jobs) for r in recs]
         (args.rec / "records.json").write_text(json.dumps(records, indent=1, default=float))
         print(json.dumps(summary(records)))
         return 0
-    from benchmarks.stability import parse_set
+    from benchmarks.stability import map_jobs, parse_set
 
     sets = parse_set(args.set)
     paths = sorted(p for p in args.rec.glob("*/*.pkl")
                    if p.stem.rsplit("-", 1)[1] in args.speeds and (args.copies is None or p.parent.name in args.copies)
                    and (args.sequences is None or p.stem.rsplit("-", 1)[0] in args.sequences))
     began = time.process_time()
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as pool:
-            records = list(pool.map(_replay_job, [(str(p), sets, args.check, args.keep) for p in paths]))
-    else:
-        records = [_replay_job((str(p), sets, args.check, args.keep)) for p in paths]
+    records = list(map_jobs(_replay_job, [(str(p), sets, args.check, args.keep) for p in paths], args.jobs))
     if args.json:
         args.json.write_text(json.dumps(records, indent=1, default=float))
     if args.check:

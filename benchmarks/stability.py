@@ -259,6 +259,17 @@ def render(records: list[dict], sequences: list[str]) -> str:
     return "\n".join(out) + "\n"
 
 
+def map_jobs(fn, jobs: list, workers: int):
+    """``fn`` over ``jobs``, results in job order: in a pool of ``workers`` processes when more than
+    one, else in this process (where a profiler or a debugger sees the work)."""
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            yield from pool.map(fn, jobs)
+    else:
+        for job in jobs:
+            yield fn(job)
+
+
 def parse_set(items: list[str]) -> dict:
     out = {}
     for item in items or []:
@@ -316,15 +327,11 @@ def main(argv: list[str] | None = None) -> int:
              "runs": str(args.runs or args.cache / "runs"), "no_cache": args.no_cache} for u in args.upscales for s in sequences]
     began = time.perf_counter()
     records: list[dict] = []
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as pool:
-            for recs in pool.map(run_job, jobs):
-                records += recs
-    else:
-        for job in jobs:
-            records += run_job(job)
+    for job, recs in zip(jobs, map_jobs(run_job, jobs, args.jobs)):
+        records += recs
+        if args.jobs <= 1:
             print(f"  {job['sequence']} @ {job['upscale']:.2f}: "
-                  + ", ".join(f"{r['mode']}/{r['speed']} {r['accuracy']:.1f}" for r in records[-len(args.modes) * len(args.speeds):]),
+                  + ", ".join(f"{r['mode']}/{r['speed']} {r['accuracy']:.1f}" for r in recs),
                   file=sys.stderr, flush=True)
     text = render(records, sequences)
     head = (f"Command: `PYTHONPATH=. python benchmarks/stability.py {' '.join(argv if argv is not None else sys.argv[1:])}`"
