@@ -329,11 +329,8 @@ class SegmentInterpolator:
             chain, cur_gray = PointChain(gray, Detections(dets.xywh[only1], dets.scores[only1]),
                                          propagator=self.propagator), gray
             first = 0 if sure1.any() else (span + 1) // 2 - 1  # the first held index with 2 (i + 1) >= L
-            unused = Detections(dets.xywh[only1][:0], dets.scores[only1][:0])
-            for i in range(len(held) - 1, -1, -1):
-                if i < first:
-                    backward[i] = unused  # no box of it is kept on this frame (keep1 below is all False)
-                    continue
+            # held frames before ``first`` keep none of them (keep1 below is all False): empty
+            for i in range(len(held) - 1, max(first, 0) - 1, -1):
                 backward[i], cur_gray = chain.step(cur_gray, held[i][1]), held[i][1]
         out = []
         for i, fw in enumerate(forward[:-1]):

@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from groupleader.core.types import Detections, Frame, MotionBox
+from groupleader.detect.motion import to_gray
 from groupleader.detect.params import PipelineParams
 from groupleader.detect.people import PeopleDetector
 from groupleader.detect.propagate import BoxPropagator, SegmentInterpolator
@@ -128,7 +129,7 @@ class Strategy:
         gray = item.gray
         item.gray = None  # held only until used: the interpolator keeps its own reference
         if gray is None:
-            gray = cv2.cvtColor(item.frame.image, cv2.COLOR_BGR2GRAY)
+            gray = to_gray(item.frame.image)
         s = self.params.propagate_scale
         return gray if s == 1 else cv2.resize(gray, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
 

@@ -51,12 +51,11 @@ Each frame's :class:`~groupleader.core.types.LeaderState` says where its box cam
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from groupleader.core.boxes import iou_matrix
 from groupleader.core.types import LEADER, LEADER_SOURCES, Detections, Frame, LeaderState
-from groupleader.detect.motion import box_motion
+from groupleader.detect.motion import box_motion, to_gray
 from groupleader.track.dsst import DSSTTracker
 from groupleader.track.heading import HeadingEstimator
 from groupleader.track.params import DSSTParams, HeadingParams, LeaderCheckParams
@@ -347,7 +346,7 @@ class LeaderTracker:
         per frame), else converted here; it is kept for the next frame's heading, not written to.
         """
         if gray is None:
-            gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
+            gray = to_gray(frame.image)
         prev, self._prev_gray = self._prev_gray, gray
         if leader_box is not None:
             leader_box = tuple(float(v) for v in leader_box)
