@@ -33,6 +33,7 @@ import math
 import cv2
 import numpy as np
 
+from groupleader.detect.motion import to_gray
 from groupleader.track.params import DSSTParams
 
 Box = tuple[float, float, float, float]
@@ -421,6 +422,4 @@ class DSSTTracker:
 
 def _gray(image: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 BGR (or (H, W) grey) -> (H, W) float32 in [0, 1]."""
-    if image.ndim == 3:
-        image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-    return image.astype(np.float32) * (1.0 / 255.0)
+    return to_gray(image).astype(np.float32) * (1.0 / 255.0)

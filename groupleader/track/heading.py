@@ -28,6 +28,7 @@ import math
 import cv2
 import numpy as np
 
+from groupleader.detect.motion import to_gray
 from groupleader.track.params import HeadingParams
 
 MODES = ("body", "axis", "centroid")
@@ -59,7 +60,7 @@ class HeadingEstimator:
         in ``gray``. camera: the camera's motion from ``prev_gray`` to ``gray`` (2x3 affine), whose
         flow is subtracted; None for a still camera.
         """
-        prev_gray, gray = _grey(prev_gray), _grey(gray)
+        prev_gray, gray = to_gray(prev_gray), to_gray(gray)
         if prev_gray.shape != gray.shape:
             raise ValueError(f"frame sizes differ: {prev_gray.shape} vs {gray.shape}")
         p = self.params
@@ -138,9 +139,3 @@ class HeadingEstimator:
         else:
             return None
         return float(mean[0]), float(mean[1]), float(math.hypot(mean[0], mean[1]))
-
-
-def _grey(image: np.ndarray) -> np.ndarray:
-    if image.ndim == 3:
-        return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-    return image
