@@ -79,7 +79,10 @@ class Copy:
     """One perturbation. ``mirror``/``scale``/``gamma``/``noise``/``crop_left`` act on pixels (in
     that order); ``step``: keep every step-th frame; ``fps_factor``: declared rate x this;
     ``encode``: "png" (lossless), "mp4v" (a video file) or "jpeg30"; ``family``: the copies with
-    the very same pixels share one HOG cache."""
+    the very same pixels share one HOG cache. The fresh split's fields (:data:`FRESH_COPIES`):
+    ``blur`` (Gaussian sigma, after the resize), ``contrast`` / ``brightness`` (a linear map about
+    mid-grey, after the gamma), ``crop_right`` / ``crop_top`` (beside ``crop_left``), ``drop``:
+    every drop-th frame removed (frames 5, 10, ... for 5)."""
 
     name: str
     mirror: bool = False
@@ -91,10 +94,25 @@ class Copy:
     fps_factor: float = 1.0
     encode: str = "png"
     link: bool = False
+    blur: float = 0.0
+    contrast: float = 1.0
+    brightness: float = 0.0
+    crop_right: float = 0.0
+    crop_top: float = 0.0
+    drop: int = 0
+
+    def __post_init__(self) -> None:
+        if self.step > 1 and self.drop:
+            raise ValueError("a copy keeps every step-th frame or drops every drop-th, not both")
 
     @property
     def family(self) -> str:
-        return "original" if self.name == "original" or self.link or self.step > 1 else self.name
+        same = self.name == "original" or self.link or self.step > 1 or self.drop > 0
+        return "original" if same else self.name
+
+    @property
+    def cropped(self) -> bool:
+        return bool(self.crop_left or self.crop_right or self.crop_top)
 
 
 COPIES = (
@@ -113,7 +131,23 @@ COPIES = (
     Copy("fps-1.4x", link=True, fps_factor=1.4),
     Copy("mirror-0.9x", mirror=True, scale=0.9),
 )
-BY_NAME = {c.name: c for c in COPIES}
+#: A second report split (``--split fresh``), made after a day of changes steered by the suite's
+#: copies, modelling what users change: another camera or resolution, focus, exposure, framing,
+#: a mirrored camera at another size, a milder frame-rate change. Not run by default; none of
+#: its failures may steer a choice (its "before" is docs/notebook/2026-12-24-fresh-report-split.md).
+FRESH_COPIES = (
+    Copy("resize-0.75x", scale=0.75),
+    Copy("resize-1.25x", scale=1.25),
+    Copy("blur-1.5", blur=1.5),
+    Copy("contrast-0.7", contrast=0.7),
+    Copy("bright+25", brightness=25.0),
+    Copy("crop-right-top-10", crop_right=0.10, crop_top=0.10),
+    Copy("mirror-1.1x", mirror=True, scale=1.1),
+    Copy("drop-5th", drop=5, fps_factor=0.8),
+)
+SPLITS = {"suite": COPIES, "fresh": (COPIES[0],) + FRESH_COPIES}
+ALL_COPIES = COPIES + FRESH_COPIES
+BY_NAME = {c.name: c for c in ALL_COPIES}
 
 
 # --- pure transforms of boxes and frame numbers (tests/test_robustness.py) ------------------
@@ -150,15 +184,32 @@ def crop_boxes(xywh: np.ndarray, cut: int, *, min_visible: float = 0.5) -> tuple
     than in it is not expected to be found). Only the new edge clips: a box already past the other
     edges of the original stays as the original's ground truth had it. ``kept``: boolean mask over
     the input rows."""
+    return crop_sides(xywh, 0, 0, left=cut, min_visible=min_visible)
+
+
+def crop_sides(xywh: np.ndarray, width: int, height: int, *, left: int = 0, right: int = 0, top: int = 0,
+               bottom: int = 0, min_visible: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes of a ``width`` x ``height`` image after ``left`` / ``right`` / ``top`` / ``bottom``
+    pixel rows or columns are cut off: ``(boxes, kept)``, as :func:`crop_boxes` for each side.
+
+    Boxes move by ``(-left, -top)``; only a side that is cut clips (a box already past an uncut
+    edge stays as the original's ground truth had it), and a box is dropped when less than
+    ``min_visible`` of its width or of its height is left."""
     box = np.array(xywh, dtype=float).reshape(-1, 4).copy()
-    box[:, 0] -= cut
-    left = np.maximum(box[:, 0], 0.0)
-    right = box[:, 0] + box[:, 2]
-    visible = right - left
-    kept = visible >= min_visible * box[:, 2]
+    box[:, 0] -= left
+    box[:, 1] -= top
+    lo, hi = box[:, :2].copy(), box[:, :2] + box[:, 2:]
+    for axis, (cut_lo, cut_hi, edge) in enumerate(((left, right, width - left - right),
+                                                   (top, bottom, height - top - bottom))):
+        if cut_lo:
+            lo[:, axis] = np.maximum(lo[:, axis], 0.0)
+        if cut_hi:
+            hi[:, axis] = np.minimum(hi[:, axis], edge)
+    visible = hi - lo
+    kept = np.all(visible >= min_visible * box[:, 2:], axis=1)
     out = box[kept]
-    out[:, 2] = right[kept] - left[kept]
-    out[:, 0] = left[kept]
+    out[:, :2] = lo[kept]
+    out[:, 2:] = visible[kept]
     return out, kept
 
 
@@ -182,6 +233,46 @@ def renumber_range(first: int | None, last: int | None, step: int) -> tuple[int 
     return lo, hi
 
 
+def dropped_kept(frames: np.ndarray, drop: int) -> np.ndarray:
+    """Mask of the frames kept when every ``drop``-th frame (drop, 2 drop, ...) is removed."""
+    return np.asarray(frames, dtype=int) % drop != 0
+
+
+def dropped_renumber(frames: np.ndarray, drop: int) -> np.ndarray:
+    """New numbers of kept frames when every ``drop``-th is removed: old ``f`` becomes
+    ``f - floor(f / drop)`` (the removed frames before it no longer count)."""
+    frames = np.asarray(frames, dtype=int)
+    return frames - frames // drop
+
+
+def dropped_range(first: int | None, last: int | None, drop: int) -> tuple[int | None, int | None]:
+    """An inclusive range ``first..last`` (None: open) in new numbers when every ``drop``-th frame
+    is removed: the kept frames in it (a removed end moves inwards by one)."""
+    lo = None if first is None else int(dropped_renumber(first + (first % drop == 0), drop))
+    hi = None if last is None else int(dropped_renumber(last - (last % drop == 0), drop))
+    return lo, hi
+
+
+def frame_map(frames: np.ndarray, copy: Copy) -> tuple[np.ndarray, np.ndarray]:
+    """``(kept, new)``: which of ``frames`` the copy keeps and their new numbers (for all rows)."""
+    frames = np.asarray(frames, dtype=int)
+    if copy.drop:
+        return dropped_kept(frames, copy.drop), dropped_renumber(frames, copy.drop)
+    return kept_frames(frames, copy.step), renumber_frames(frames, copy.step)
+
+
+def copy_range(first: int | None, last: int | None, copy: Copy) -> tuple[int | None, int | None]:
+    if copy.drop:
+        return dropped_range(first, last, copy.drop)
+    return renumber_range(first, last, copy.step)
+
+
+def dropped_sampling_rate(rate: int, drop: int) -> int:
+    """Sampling rate of a copy with every ``drop``-th frame removed: ``rate (drop - 1) / drop``
+    rounded (at least 1), so about as many frames are scored as on the original."""
+    return max(1, int(round(rate * (drop - 1) / drop)))
+
+
 def copy_sampling_rate(rate: int, step: int) -> int:
     """Sampling rate of a copy keeping every ``step``-th frame: ``rate / step`` when that is whole
     (the same sample times), else ``rate`` (every step-th of the original's sample times)."""
@@ -191,6 +282,19 @@ def copy_sampling_rate(rate: int, step: int) -> int:
 def gamma_lut(gamma: float) -> np.ndarray:
     x = np.arange(256, dtype=float) / 255.0
     return np.clip(np.round(255.0 * x ** gamma), 0, 255).astype(np.uint8)
+
+
+def linear_lut(contrast: float, brightness: float) -> np.ndarray:
+    """``out = 127.5 + contrast (in - 127.5) + brightness``, rounded and clipped (a contrast about
+    mid-grey and an exposure offset)."""
+    x = np.arange(256, dtype=float)
+    return np.clip(np.round(127.5 + contrast * (x - 127.5) + brightness), 0, 255).astype(np.uint8)
+
+
+def crop_pixels(width: int, height: int, copy: Copy) -> tuple[int, int, int]:
+    """The ``(left, right, top)`` pixels a copy cuts from a ``width`` x ``height`` image."""
+    return (int(round(width * copy.crop_left)), int(round(width * copy.crop_right)),
+            int(round(height * copy.crop_top)))
 
 
 def transform_image(image: np.ndarray, copy: Copy, frame: int) -> np.ndarray:
@@ -203,13 +307,18 @@ def transform_image(image: np.ndarray, copy: Copy, frame: int) -> np.ndarray:
         h, w = out.shape[:2]
         size = scaled_size(w, h, copy.scale)
         out = cv2.resize(out, size, interpolation=cv2.INTER_AREA if copy.scale < 1 else cv2.INTER_LINEAR)
+    if copy.blur:
+        out = cv2.GaussianBlur(np.ascontiguousarray(out), (0, 0), copy.blur)
     if copy.gamma != 1.0:
         out = cv2.LUT(np.ascontiguousarray(out), gamma_lut(copy.gamma))
+    if copy.contrast != 1.0 or copy.brightness:
+        out = cv2.LUT(np.ascontiguousarray(out), linear_lut(copy.contrast, copy.brightness))
     if copy.noise:
         rng = np.random.default_rng([NOISE_SEED, frame])
         out = np.clip(np.round(out + rng.normal(0.0, copy.noise, out.shape)), 0, 255).astype(np.uint8)
-    if copy.crop_left:
-        out = out[:, int(round(out.shape[1] * copy.crop_left)):]
+    if copy.cropped:
+        left, right, top = crop_pixels(out.shape[1], out.shape[0], copy)
+        out = out[top:, left:out.shape[1] - right]
     return np.ascontiguousarray(out)
 
 
@@ -227,14 +336,16 @@ def transform_gt_rows(rows: np.ndarray, copy: Copy, width: int, height: int, end
         nw, nh = scaled_size(width, height, copy.scale)
         box = resize_boxes(box, nw / w, nh / h)
         w, h = nw, nh
-    if copy.crop_left:
-        box, kept = crop_boxes(box, int(round(w * copy.crop_left)))
+    if copy.cropped:
+        left, right, top = crop_pixels(w, h, copy)
+        box, kept = crop_sides(box, w, h, left=left, right=right, top=top)
         rows = rows[kept]
     rows = rows.copy()
     rows[:, 2:6] = box
-    if copy.step > 1:
-        rows = rows[kept_frames(rows[:, 0].astype(int), copy.step)]
-        rows[:, 0] = renumber_frames(rows[:, 0].astype(int), copy.step)
+    if copy.step > 1 or copy.drop:
+        kept, new = frame_map(rows[:, 0].astype(int), copy)
+        rows = rows[kept]
+        rows[:, 0] = new[kept]
     return rows
 
 
@@ -296,7 +407,7 @@ def make_copy(job: dict) -> dict:
         for frame in src:
             if width is None:
                 height, width = frame.image.shape[:2]
-            if (frame.index - 1) % copy.step:
+            if not frame_map([frame.index], copy)[0][0]:
                 continue
             image = transform_image(frame.image, copy, frame.index)
             count += 1
@@ -323,17 +434,19 @@ def make_copy(job: dict) -> dict:
     with (out / "gt" / "gt.txt").open("w", encoding="utf-8") as fh:
         for r in rows:
             fh.write(",".join([str(int(r[0])), str(int(r[1]))] + [_fmt(round(v, 4)) for v in r[2:]]) + "\n")
-    _write_roles(video.roles, out / "roles.csv", copy.step)
+    _write_roles(video.roles, out / "roles.csv", copy.step, drop=copy.drop)
+    rate = (dropped_sampling_rate(video.sampling_rate, copy.drop) if copy.drop
+            else copy_sampling_rate(video.sampling_rate, copy.step))
     facts = {"sequence": video.name, "copy": copy.name, "frames": count, "size": list(size), "fps": fps,
-             "sampling_rate": copy_sampling_rate(video.sampling_rate, copy.step),
-             "end": None if video.end is None else renumber_range(None, video.end, copy.step)[1],
+             "sampling_rate": rate,
+             "end": None if video.end is None else copy_range(None, video.end, copy)[1],
              "state": video.state, "params": video.params, "gt_rows": int(len(rows))}
     done.write_text(json.dumps(facts, indent=1))
     return facts
 
 
-def _write_roles(src: Path | None, dst: Path, step: int) -> None:
-    """Roles stay; only a row's frame range is renumbered (half-rate copy)."""
+def _write_roles(src: Path | None, dst: Path, step: int, drop: int = 0) -> None:
+    """Roles stay; only a row's frame range is renumbered (half-rate and drop-5th copies)."""
     import csv
 
     if src is None:
@@ -343,8 +456,9 @@ def _write_roles(src: Path | None, dst: Path, step: int) -> None:
     with open(dst, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
         for k, row in enumerate(rows):
-            if k and len(row) >= 4 and step > 1 and not row[0].startswith("#"):
-                lo, hi = renumber_range(int(row[2]) if row[2] else None, int(row[3]) if row[3] else None, step)
+            if k and len(row) >= 4 and (step > 1 or drop) and not row[0].startswith("#"):
+                first, last = int(row[2]) if row[2] else None, int(row[3]) if row[3] else None
+                lo, hi = dropped_range(first, last, drop) if drop else renumber_range(first, last, step)
                 if lo is not None and hi is not None and lo > hi:
                     continue  # no kept frame in the range: the id has no box there either
                 row = row[:2] + ["" if lo is None else str(lo), "" if hi is None else str(hi)] + row[4:]
@@ -483,7 +597,11 @@ def family_jobs(sequences: list[str], copies: list[str], **common) -> list[dict]
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--manifest", type=Path, default=ROOT / "datasets" / "real.toml")
-    ap.add_argument("--copies", nargs="+", default=[c.name for c in COPIES], choices=[c.name for c in COPIES])
+    ap.add_argument("--split", choices=list(SPLITS), default="suite",
+                    help="suite = the 13 copies and the original (default); fresh = the original and the "
+                         "second report split (FRESH_COPIES), run only when asked")
+    ap.add_argument("--copies", nargs="+", default=None, choices=[c.name for c in ALL_COPIES],
+                    help="default: the --split's copies")
     ap.add_argument("--sequences", nargs="+", default=None, help="manifest video names (default: all)")
     ap.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES)
     ap.add_argument("--speeds", nargs="+", default=list(SPEEDS), choices=SPEEDS,
@@ -497,13 +615,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tables-from", nargs="+", type=Path, metavar="JSON",
                     help="print the tables of earlier --json records (merged) and run nothing")
     args = ap.parse_args(argv)
+    if args.copies is None:
+        args.copies = [c.name for c in SPLITS[args.split]]
     if args.tables_from:
         records = [r for p in args.tables_from for r in json.loads(p.read_text())]
         from groupleader.evaluation.manifest import read_manifest
 
         seen = {r["sequence"] for r in records}
         seqs = args.sequences or [v.name for v in read_manifest(args.manifest).videos if v.name in seen]
-        text = render(records, [c.name for c in COPIES if c.name in args.copies], seqs, args.modes, args.speeds)
+        text = render(records, [c.name for c in ALL_COPIES if c.name in args.copies], seqs, args.modes, args.speeds)
         print(text)
         if args.markdown:
             args.markdown.write_text(text, encoding="utf-8")
@@ -514,7 +634,7 @@ def main(argv: list[str] | None = None) -> int:
 
     extra, manifest, sequences = checked_arguments(args)
     names = [v.name for v in manifest.videos]
-    copies = [c.name for c in COPIES if c.name in args.copies]
+    copies = [c.name for c in ALL_COPIES if c.name in args.copies]
     began = time.perf_counter()
     load_before = machine()
 
