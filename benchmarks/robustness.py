@@ -536,11 +536,14 @@ def _f(x: float | None) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.1f}"
 
 
-def table(records: list[dict], mode: str, speed: str, copies: list[str], sequences: list[str]) -> str:
+def table(records: list[dict], mode: str, speed: str, copies: list[str], sequences: list[str],
+          within: float | None = None) -> str:
     """Rows = copies, columns = sequences + general average (mean of the sequences' accuracies),
     its delta vs the original, and the copy's worst sequence delta vs that sequence's original;
     then the mean over the copies other than the original, and the worst: the lowest cell (with
-    its copy), the lowest general average, and the largest drop of any sequence-copy."""
+    its copy), the lowest general average, and the largest drop of any sequence-copy. With
+    ``within`` (points), one more row: how many copies are no more than ``within`` below the
+    original, per sequence and on the general average (the issue's goal: every copy within 3)."""
     acc = {(r["copy"], r["sequence"]): r["accuracy"] for r in records if r["mode"] == mode and r["speed"] == speed}
     out = [f"| {mode}, {'--fast' if speed == 'fast' else 'every frame'} | " + " | ".join(sequences)
            + " | general | Δ general | worst Δ seq |", "|---" * (len(sequences) + 4) + "|"]
@@ -570,15 +573,22 @@ def table(records: list[dict], mode: str, speed: str, copies: list[str], sequenc
         out.append("| **worst cell** | " + " | ".join(f"{v:.1f} ({c})" if s2 == s else "" for s2 in sequences)
                    + f" | {_f(min(generals))} | {min(generals) - base_g:+.1f} | "
                    + (f"{min(drops):+.1f}" if drops else "") + " |")
+        if within is not None:
+            rows = [c for c in copies if c != "original"]
+            near = [sum(acc.get((c, s), float("-inf")) >= base[s] - within for c in rows) for s in sequences]
+            out.append(f"| **within {within:g} of the original** | " + " | ".join(f"{n}/{len(rows)}" for n in near)
+                       + f" | {sum(g >= base_g - within for g in generals)}/{len(rows)} | | "
+                       + f"{sum(near)}/{len(rows) * len(sequences)} cells |")
     return "\n".join(out) + "\n"
 
 
-def render(records: list[dict], copies: list[str], sequences: list[str], modes: list[str], speeds: list[str]) -> str:
+def render(records: list[dict], copies: list[str], sequences: list[str], modes: list[str], speeds: list[str],
+           within: float | None = None) -> str:
     parts = []
     for speed in speeds:
         for mode in modes:
             if any(r["mode"] == mode and r["speed"] == speed for r in records):
-                parts.append(table(records, mode, speed, copies, sequences))
+                parts.append(table(records, mode, speed, copies, sequences, within))
     return "\n".join(parts)
 
 
@@ -612,9 +622,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", type=Path, help="write every record here")
     ap.add_argument("--markdown", type=Path, help="write the tables here")
+    ap.add_argument("--within", type=float, default=None, metavar="POINTS",
+                    help="add a row counting the copies within POINTS of the original (default 3 with "
+                         "--split fresh, none otherwise)")
     ap.add_argument("--tables-from", nargs="+", type=Path, metavar="JSON",
                     help="print the tables of earlier --json records (merged) and run nothing")
     args = ap.parse_args(argv)
+    if args.within is None and args.split == "fresh":
+        args.within = 3.0
     if args.copies is None:
         args.copies = [c.name for c in SPLITS[args.split]]
     if args.tables_from:
@@ -623,7 +638,8 @@ def main(argv: list[str] | None = None) -> int:
 
         seen = {r["sequence"] for r in records}
         seqs = args.sequences or [v.name for v in read_manifest(args.manifest).videos if v.name in seen]
-        text = render(records, [c.name for c in ALL_COPIES if c.name in args.copies], seqs, args.modes, args.speeds)
+        text = render(records, [c.name for c in ALL_COPIES if c.name in args.copies], seqs, args.modes, args.speeds,
+                      args.within)
         print(text)
         if args.markdown:
             args.markdown.write_text(text, encoding="utf-8")
@@ -673,7 +689,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         for job in jobs:
             keep(run_job(job))
-    text = render(records, copies, sequences, args.modes, args.speeds)
+    text = render(records, copies, sequences, args.modes, args.speeds, args.within)
     head = (f"Command: `PYTHONPATH=. python benchmarks/robustness.py {' '.join(argv if argv is not None else sys.argv[1:])}`"
             f"\n\nMachine: {load_before}; {time.perf_counter() - began:.0f} s wall"
             + (f"; --set {' '.join(args.set)}" if args.set else "") + "\n")

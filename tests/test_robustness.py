@@ -223,3 +223,14 @@ def test_contrast_brightness_and_blur_by_hand(rb):
     assert blurred.shape == image.shape
     assert blurred[10, 0, 0] == 100 and blurred[10, 29, 0] == 200  # far from the edge: unchanged
     assert 100 < blurred[10, 14, 0] < blurred[10, 15, 0] < 200  # the edge is smoothed, in order
+
+
+def test_within_row_counts_by_hand(rb):
+    acc = {("original", "s1"): 90, ("original", "s2"): 80, ("a", "s1"): 88, ("a", "s2"): 70,
+           ("b", "s1"): 91, ("b", "s2"): 78}
+    records = [{"copy": c, "sequence": s, "mode": "ours", "speed": "all", "accuracy": float(v)}
+               for (c, s), v in acc.items()]
+    text = rb.table(records, "ours", "all", ["original", "a", "b"], ["s1", "s2"], within=3)
+    # s1: 88 and 91 >= 87; s2: only 78 >= 77; general 85: a 79 no, b 84.5 yes
+    assert text.splitlines()[-1] == "| **within 3 of the original** | 2/2 | 1/2 | 1/2 | | 3/4 cells |"
+    assert "within" not in rb.table(records, "ours", "all", ["original", "a", "b"], ["s1", "s2"])
