@@ -25,6 +25,23 @@ average = mean of the sequences' accuracies). The copies (:data:`COPIES`):
 - ``fps-0.7x`` / ``fps-1.4x``: the very same frames (symbolic links) declared at 0.7x / 1.4x the
   frame rate, as ``analyze --fps`` would (through the copy's ``seqinfo.ini``).
 
+A second report split, ``--split fresh`` (:data:`FRESH_COPIES`, never run by default), was made
+after a day of changes had been steered by the copies above, and models what users change:
+
+- ``resize-0.75x`` / ``resize-1.25x``: another camera or resolution (as the resize copies);
+- ``blur-1.5``: focus, a Gaussian blur of sigma 1.5 pixels (``cv2.GaussianBlur``, after a resize);
+- ``contrast-0.7`` / ``bright+25``: exposure, ``out = 127.5 + c (in - 127.5) + b`` rounded and
+  clipped, with c = 0.7 (b = 0) and b = +25 grey levels (c = 1) (:func:`linear_lut`);
+- ``crop-right-top-10``: framing, the right 10 % of the width and the top 10 % of the height cut
+  off, boxes clipped at both new edges as ``crop-left-10`` does (:func:`crop_sides`);
+- ``mirror-1.1x``: a mirrored camera at another size (mirrored, then resized by 1.1);
+- ``drop-5th``: a milder frame-rate change, every fifth frame (5, 10, ...) removed and the rate
+  declared 0.8x; ground truth and role labels renumbered (old ``f`` -> ``f - floor(f / 5)``), the
+  sampling rate scaled by 0.8 (10 -> 8, 5 -> 4) so about as many frames are scored.
+
+Its tables add a row counting the copies within 3 points of the original (``--within``).
+``benchmarks/copy_look.py`` draws one frame of a copy with its ground truth beside the original's.
+
 Copies are written under ``--cache`` (default ``/tmp/robust``), never into the repository, as
 lossless PNG folders (``img1/000001.png``) with a MOT ``seqinfo.ini`` stating the frame rate,
 except the encoding copies (``video.mp4`` beside ``seqinfo.ini``, ``img1/*.jpg``). Each copy gets
@@ -44,6 +61,7 @@ Usage::
 
     PYTHONPATH=. nice python benchmarks/robustness.py --speeds fast --jobs 2 --json /tmp/robust/fast.json
     PYTHONPATH=. python benchmarks/robustness.py --copies original mirror --sequences tud-campus --modes ours
+    PYTHONPATH=. nice python benchmarks/robustness.py --split fresh --speeds fast all --jobs 1 --cache /tmp/me/cache --json /tmp/me/fresh.json
 """
 
 from __future__ import annotations
