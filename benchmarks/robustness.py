@@ -591,12 +591,14 @@ def table(records: list[dict], mode: str, speed: str, copies: list[str], sequenc
         out.append("| **worst cell** | " + " | ".join(f"{v:.1f} ({c})" if s2 == s else "" for s2 in sequences)
                    + f" | {_f(min(generals))} | {min(generals) - base_g:+.1f} | "
                    + (f"{min(drops):+.1f}" if drops else "") + " |")
-        if within is not None:
+        if within is not None:  # "-" where the original was not run (nothing to be within)
             rows = [c for c in copies if c != "original"]
-            near = [sum(acc.get((c, s), float("-inf")) >= base[s] - within for c in rows) for s in sequences]
-            out.append(f"| **within {within:g} of the original** | " + " | ".join(f"{n}/{len(rows)}" for n in near)
-                       + f" | {sum(g >= base_g - within for g in generals)}/{len(rows)} | | "
-                       + f"{sum(near)}/{len(rows) * len(sequences)} cells |")
+            near = {s: sum(acc.get((c, s), float("-inf")) >= base[s] - within for c in rows)
+                    for s in sequences if not math.isnan(base[s])}
+            general = "-" if math.isnan(base_g) else f"{sum(g >= base_g - within for g in generals)}/{len(rows)}"
+            out.append(f"| **within {within:g} of the original** | "
+                       + " | ".join(f"{near[s]}/{len(rows)}" if s in near else "-" for s in sequences)
+                       + f" | {general} | | {sum(near.values())}/{len(rows) * len(near)} cells |")
     return "\n".join(out) + "\n"
 
 

@@ -234,3 +234,6 @@ def test_within_row_counts_by_hand(rb):
     # s1: 88 and 91 >= 87; s2: only 78 >= 77; general 85: a 79 no, b 84.5 yes
     assert text.splitlines()[-1] == "| **within 3 of the original** | 2/2 | 1/2 | 1/2 | | 3/4 cells |"
     assert "within" not in rb.table(records, "ours", "all", ["original", "a", "b"], ["s1", "s2"])
+    # no original run: nothing to count against
+    text = rb.table([r for r in records if r["copy"] != "original"], "ours", "all", ["a", "b"], ["s1", "s2"], within=3)
+    assert text.splitlines()[-1] == "| **within 3 of the original** | - | - | - | | 0/0 cells |"
