@@ -591,14 +591,15 @@ def table(records: list[dict], mode: str, speed: str, copies: list[str], sequenc
         out.append("| **worst cell** | " + " | ".join(f"{v:.1f} ({c})" if s2 == s else "" for s2 in sequences)
                    + f" | {_f(min(generals))} | {min(generals) - base_g:+.1f} | "
                    + (f"{min(drops):+.1f}" if drops else "") + " |")
-        if within is not None:  # "-" where the original was not run (nothing to be within)
-            rows = [c for c in copies if c != "original"]
-            near = {s: sum(acc.get((c, s), float("-inf")) >= base[s] - within for c in rows)
-                    for s in sequences if not math.isnan(base[s])}
-            general = "-" if math.isnan(base_g) else f"{sum(g >= base_g - within for g in generals)}/{len(rows)}"
+        if within is not None:
+            # counted over the cells that were run; "-" where the original was not (nothing to be within)
+            ran = {s: [acc[(c, s)] for c in copies if c != "original" and (c, s) in acc] for s in sequences
+                   if not math.isnan(base[s])}
+            near = {s: sum(v >= base[s] - within for v in vals) for s, vals in ran.items()}
+            general = "-" if math.isnan(base_g) else f"{sum(g >= base_g - within for g in generals)}/{len(generals)}"
             out.append(f"| **within {within:g} of the original** | "
-                       + " | ".join(f"{near[s]}/{len(rows)}" if s in near else "-" for s in sequences)
-                       + f" | {general} | | {sum(near.values())}/{len(rows) * len(near)} cells |")
+                       + " | ".join(f"{near[s]}/{len(ran[s])}" if s in near else "-" for s in sequences)
+                       + f" | {general} | | {sum(near.values())}/{sum(len(v) for v in ran.values())} cells |")
     return "\n".join(out) + "\n"
 
 
