@@ -56,6 +56,13 @@ class _Recorder:
 
         rec = self
         real_filter, real_make, real_run = video.ActivenessFilter, video.make_role_logic, video.run
+        real_mapped = video._mapped
+        last = [None, None]  # the last boxes _mapped made and the map it used
+
+        def mapped(dets, m):
+            out = real_mapped(dets, m)
+            last[:] = [out, m]
+            return out
 
         class Filter(real_filter):
             def keep(self, detections):
@@ -67,7 +74,10 @@ class _Recorder:
             update = logic.update
 
             def recorded(index, dets, box):
-                rec.frames[-1].update(index=int(index), box=box)
+                # From a moving camera the logic is given the boxes in the first frame's
+                # coordinates (video._mapped): keep the map, the replay maps them the same way.
+                m = last[1] if last[0] is dets else None
+                rec.frames[-1].update(index=int(index), box=box, map=None if m is None else np.array(m))
                 return update(index, dets, box)
 
             logic.update = recorded
@@ -81,9 +91,10 @@ class _Recorder:
                                   "camera": result.camera, "history": result.history}
                 yield result
 
-        video.ActivenessFilter, video.make_role_logic, video.run = Filter, make, run
+        video.ActivenessFilter, video.make_role_logic, video.run, video._mapped = Filter, make, run, mapped
         return lambda: setattr(video, "ActivenessFilter", real_filter) or setattr(
-            video, "make_role_logic", real_make) or setattr(video, "run", real_run)
+            video, "make_role_logic", real_make) or setattr(video, "run", real_run) or setattr(
+            video, "_mapped", real_mapped)
 
 
 def record_job(job: dict) -> list[dict]:
@@ -117,7 +128,7 @@ def replay_one(path: Path, sets: dict[str, str], out_dir: Path, check: bool) -> 
     from groupleader.evaluation.manifest import read_manifest
     from groupleader.io.outputs import RunWriter
     from groupleader.pipeline.runner import evaluate_video
-    from groupleader.pipeline.video import make_role_logic
+    from groupleader.pipeline.video import _mapped, make_role_logic
     from groupleader.roles.common import ActivenessFilter
 
     with path.open("rb") as fh:
@@ -128,15 +139,23 @@ def replay_one(path: Path, sets: dict[str, str], out_dir: Path, check: bool) -> 
     activeness = ActivenessFilter(params=params.roles)
     roles = make_role_logic(params.roles)
     decided: dict[int, object] = {}
+    maps: dict[int, np.ndarray] = {}  # frame -> its map into the first frame's coordinates (moving camera)
 
     def finish(released):
         for index, dets in released:
+            m = maps.pop(index, None)
+            if m is not None:  # back to the frame's own pixels, as the pipeline does
+                dets = _mapped(dets, np.linalg.inv(m))
             activeness.observe(dets, index)
             decided[index] = dets
 
     for fr in data["frames"]:
         dets = copylib.deepcopy(fr["dets"])
         dets = dets[activeness.keep(dets)]
+        m = fr.get("map")  # recordings made before the map was kept: a still camera
+        if m is not None:
+            maps[fr["index"]] = m
+            dets = _mapped(dets, m)
         finish(roles.update(fr["index"], dets, fr["box"]))
     finish(roles.flush())
     meta = dict(data["meta"], params=to_dict(params))
