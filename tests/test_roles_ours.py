@@ -327,7 +327,7 @@ REMOVED_OURS_FIELDS = ("ours_forget", "ours_velocity_abs", "ours_gesture_floor",
                        "ours_leader_hold", "ours_wait_velocity", "ours_one_depth", "ours_lone_needs_no_group",
                        "ours_cam_trail_lag", "ours_speed_window", "ours_front_cone", "ours_gesture_margin",
                        "ours_turn_cos", "ours_gesture_min",
-                       "ours_same_foot", "ours_stale_link", "ours_social", "ours_stitch")
+                       "ours_same_foot", "ours_stale_link")
 
 
 def test_removed_ours_fields_are_unknown_parameters():
@@ -374,12 +374,11 @@ def _resumed_id_scene(offsets: tuple[float, float], x0: float = 100.0):
 
 
 def test_an_id_back_after_a_long_gap_on_a_lost_walkers_box_continues_the_walker():
-    # The walker's prediction is 0.65 heights from the box on the frame it comes back (just past
-    # the identity gate, ours_jump 0.6) and 0.55 on the next: judged on one frame, a few pixels
-    # decide whether the box is the walker or the bystander whose id the matcher kept; on trial
-    # for two sightings it is the walker's on both of these and on the mirrored case (0.55 then 0.65).
-    assert RoleParams().ours_jump == 0.6
-    for offsets in ((0.65, 0.55), (0.55, 0.65), (0.55, 0.55)):
+    # The walker's prediction is 0.55 heights from the box on the frame it comes back (just past
+    # ours_stitch 0.5) and 0.45 on the next: judged on one frame, a few pixels decide whether the
+    # box is the walker or the bystander whose id the matcher kept; on trial for two sightings
+    # it is the walker's on both of these and on the mirrored case (0.45 then 0.55).
+    for offsets in ((0.55, 0.45), (0.45, 0.55), (0.45, 0.45)):
         logic, walker, bystander = _resumed_id_scene(offsets)
         assert logic._person_of[2] == walker, offsets
     # The id back where its bystander stood, the lost walker 2.3 heights away: it keeps its person.

@@ -22,9 +22,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   that carried the roles keeps the place, ``ours_primary_margin``) carries leader/member in
   ``roles``; everyone else is a non-member there (passers-by, distant people, static false
   positives that stand apart), with their own group's roles in ``group_roles``.
-* **Persons, not track ids**: a box is a person's when its foot is within ``ours_jump`` of where
-  she should be, so a track id split in two continues one person's evidence and a track id that
-  jumps onto another box starts a new one.
+* **Persons, not track ids**: a track id split in two continues one person's evidence
+  (``ours_stitch``), and a track id that jumps onto another box starts a new one (``ours_jump``).
 * **Cameraman** (6.4): a group mover who is not following: the first to start, with an early
   speed ``ours_cam_speed_ratio`` times the others' or more, or the last to start, a
   velocity window (``ours_velocity_frames``) after the first and last in line. He is a

@@ -1,11 +1,10 @@
 """Who is who over track ids (``--roles ours``): the matcher's track ids mapped to persons.
 
-A box is a person's when its foot is within ``ours_jump`` heights of where she should be: a
-track id split in two (a re-detection after a gap) continues one person's evidence, a track id
-that jumps onto another box starts a new person, and so does one that turned back at another
-depth (``ours_turn_height``). A track id back after more than ``ours_stitch_gap`` frames holds
-its person on trial for two sightings, on which a person lost within the window and predicted
-within ``ours_jump`` takes its box. A part of
+A track id split in two (a re-detection after a gap) continues one person's evidence
+(``ours_stitch``); a track id that jumps onto another box starts a new person (``ours_jump``),
+and so does one that turned back at another depth (``ours_turn_height``). A track id back
+after more than ``ours_stitch_gap`` frames holds its person on trial for two sightings, on
+which a person lost within the window and predicted within ``ours_stitch`` takes its box. A part of
 :class:`groupleader.roles.ours.OurRoles`, which holds the state (``tracks``, ``_person_of``,
 ``_pending``, ``group_of``) these methods read and write.
 """
@@ -84,7 +83,7 @@ class PersonIdentity:
 
         A track id keeps its person while its box stays within ``ours_jump`` heights of where
         that person should be. A new track id, or one that jumped, continues a person unseen for
-        at most ``ours_stitch_gap`` frames whose predicted foot is within ``ours_jump`` heights
+        at most ``ours_stitch_gap`` frames whose predicted foot is within ``ours_stitch`` heights
         (nearest pairs first); otherwise it is a new person. A track id back after more than
         ``ours_stitch_gap`` frames unseen keeps its person on trial (``_retake``)."""
         out = np.full(len(tids), -1, int)
@@ -126,7 +125,7 @@ class PersonIdentity:
                 if pid in taken or ev.last_seen >= frame or frame - ev.last_seen > self.p.ours_stitch_gap or left.get(k) == pid:
                     continue
                 gap = self._predicted_gap(ev, boxes[k], frame)
-                if gap <= self.p.ours_jump:
+                if gap <= self.p.ours_stitch:
                     pairs.append((gap, k, pid))
         for _, k, pid in sorted(pairs):
             if out[k] < 0 and pid not in taken:
@@ -144,14 +143,14 @@ class PersonIdentity:
         """True when box ``k``, whose track id came back after more than ``ours_stitch_gap`` frames
         and holds person ``pid`` on trial since ``since``, goes instead to a person lost within
         the stitch window (unseen since before ``since``, her own id not on this frame) whose
-        predicted foot is within ``ours_jump`` heights of it (the nearest), as a new track id
+        predicted foot is within ``ours_stitch`` heights of it (the nearest), as a new track id
         would (``out`` and ``taken`` updated).
 
         Judged on the return and the next sighting, not only the first: the id and the person it
         lost pass through the same box, and whether the lost person's prediction falls within
-        the gate of it on one given frame is a few pixels of HOG noise (on a mirrored
+        ``ours_stitch`` of it on one given frame is a few pixels of HOG noise (on a mirrored
         PETS09-S3-MF1 at --fast the leader's was 0.55 on the frame the id came back and 0.50 on
-        the next, against the 0.5 the gate was then; on the original a new id took her box at 0.50). Not longer: a person lost
+        the next; on the original a new id took her box at 0.50). Not longer: a person lost
         within the window whom the returning id walks past many frames later is not her
         (docs/notebook/2026-12-24-mirror-2.md, third pass)."""
         best = None
@@ -160,7 +159,7 @@ class PersonIdentity:
                     or frame - ev.last_seen > self.p.ours_stitch_gap):
                 continue
             gap = self._predicted_gap(ev, boxes[k], frame)
-            if gap <= self.p.ours_jump and (best is None or gap < best[0]):
+            if gap <= self.p.ours_stitch and (best is None or gap < best[0]):
                 best = (gap, q)
         if best is None:
             return False

@@ -136,17 +136,15 @@ class RoleParams:
     #: docs/notebook/2026-12-24-multi-group.md. (3) The top gesturer's share over the second's.
     #: 0: all three off.
     ours_primary_margin: float = 2.0
-    #: Identity (ours): a box is a person's when its foot is within this many heights of where
-    #: that person should be (last foot + velocity x frames since). A track id keeps its person
-    #: while its box stays within it (a bigger jump is the greedy matcher taking another person's
-    #: box), and a new (or jumped) track id continues a person lost within ``ours_stitch_gap``
-    #: frames whose prediction it is within (one person split into two track ids). One gate for
-    #: both since the fourth pass of docs/notebook/2026-12-24-fewer-knobs.md (``ours_stitch``,
-    #: 0.5 for the second, went: the same question of one box and one prediction).
+    #: Identity (ours): a track id keeps its person while its box's foot stays within this many
+    #: heights of where that person should be (last foot + velocity x frames since); a bigger
+    #: jump is the greedy matcher taking another person's box.
     ours_jump: float = 0.6
-    #: A new (or jumped) track id continues a person unseen for at most this many frames:
+    #: A new (or jumped) track id continues a person unseen for at most this many frames whose
+    #: predicted foot is within ``ours_stitch`` heights: one person split into two track ids.
     #: 25 (1 s at 25 fps).
     ours_stitch_gap: int = 25
+    ours_stitch: float = 0.5
     #: A track id seen on the frame before whose foot is within ``ours_onset_rest`` heights (HOG's
     #: jitter of one place, as for the onset; 0.1 before the second pass of
     #: docs/notebook/2026-12-24-fewer-knobs.md, which changed no report-split mean by more than +0.24) of
