@@ -142,7 +142,10 @@ class RoleParams:
     ours_jump: float = 0.6
     #: A new (or jumped) track id continues a person unseen for at most this many frames whose
     #: predicted foot is within ``ours_stitch`` heights: one person split into two track ids.
-    #: 25 (1 s at 25 fps).
+    #: 25 (1 s at 25 fps). Stricter than ``ours_jump`` on purpose: giving a lost person to a new
+    #: id needs more than an id keeping its own (hysteresis). Folded into ``ours_jump`` (0.6 for
+    #: both) it cost the fresh report split 2.3 points every frame (90.5 -> 88.2, cells -34 to +30;
+    #: docs/notebook/2026-12-24-fewer-knobs.md, fourth pass): kept.
     ours_stitch_gap: int = 25
     ours_stitch: float = 0.5
     #: A track id seen on the frame before whose foot is within ``ours_onset_rest`` heights (HOG's
