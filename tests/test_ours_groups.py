@@ -100,13 +100,34 @@ def test_components_chain_people_walking_in_file():
 def test_front_leader_in_front_or_nobody_abreast():
     fps = 25.0
     frames = np.arange(1, 101)
-    roles = RoleParams()  # front margin 0.25 heights on 60 % of the frames
+    roles = RoleParams()  # front-most, the runner-up behind (2:1 cone), on 60 % of the frames
     ahead = {1: _walk(0.0, x0=1.0), 2: _walk(0.3), 3: _walk(-0.3)}  # 1 walks 1 m (0.59 h) ahead
     _, tracks = pair_links(*_rows(ahead, frames), fps=fps)
     assert front_leader([1, 2, 3], tracks, roles) == 1
     abreast = {1: _walk(0.0), 2: _walk(0.6)}
     _, tracks = pair_links(*_rows(abreast, frames), fps=fps)
     assert front_leader([1, 2], tracks, roles) is None
+
+
+def test_front_leader_needs_the_runner_up_behind_not_beside_as_on_video():
+    # The geometry of the video test (tests/test_roles_ours.py) in metres: a pair askew of its
+    # heading, one 0.6 m (0.35 heights) ahead along the walk and 0.5 m beside. The lead is 1.2x
+    # the sideways offset, under ours_primary_margin (2): beside, not behind, so no leader,
+    # whichever side he walks on; with the cone off, the one ahead leads.
+    fps = 25.0
+    frames = np.arange(1, 101)
+    roles = RoleParams()
+    for side in (0.5, -0.5):
+        askew = {1: _walk(0.0), 2: _walk(side, x0=0.6)}
+        _, tracks = pair_links(*_rows(askew, frames), fps=fps)
+        assert front_leader([1, 2], tracks, roles) is None
+        assert front_leader([1, 2], tracks, RoleParams(ours_primary_margin=0.0)) == 2
+    # A file: 0.2 m ahead (0.12 heights: no minimum lead is asked) and 0.05 m beside leads,
+    # walking either way along the x axis.
+    for speed in (1.3, -1.3):
+        file = {1: _walk(0.0, speed=speed), 2: _walk(0.05, speed=speed, x0=0.2 if speed > 0 else -0.2)}
+        _, tracks = pair_links(*_rows(file, frames), fps=fps)
+        assert front_leader([1, 2], tracks, roles) == 2
 
 
 def test_decide_roles_primary_group_and_a_second_one():

@@ -150,10 +150,10 @@ def test_pair_abreast_has_no_leader():
 
 
 def test_pair_abreast_askew_has_no_leader_a_file_has_one():
-    # A pair abreast whose line is askew of the heading: the right one 70 px (0.35 heights, past
-    # ours_front_margin) ahead along the walk and 60 px (0.3 heights) beside. The lead is 1.2x the
-    # sideways offset, under ours_primary_margin = 2: beside, not behind, so no leader (PROTOCOL R4).
-    # Without the cone rule the one ahead was named leader.
+    # A pair abreast whose line is askew of the heading: the right one 70 px (0.35 heights) ahead
+    # along the walk and 60 px (0.3 heights) beside. The lead is 1.2x the sideways offset, under
+    # ours_primary_margin = 2: beside, not behind, so no leader (PROTOCOL R4). Without the cone
+    # rule the one ahead is named leader: it is the only test between a lead and a leader.
     askew = {1: person(200, 440, moves=((5, 100, 1.8),)), 2: person(270, 500, moves=((5, 100, 1.8),))}
     assert roles_on(run(askew, 100), 60) == {1: MEMBER, 2: MEMBER}
     off = dataclasses.replace(RoleParams(mode="ours"), ours_primary_margin=0.0)

@@ -256,18 +256,27 @@ def test_the_look_back_needs_min_common_common_sightings():
     assert logic._front_in_hindsight(core) == logic._person_of[1]
 
 
+def late_guide_beside(side_px: float):
+    """``late_guide(50.0)`` with the guide ``side_px`` beside the follower's lane too."""
+    people = {1: person(350, 440 + side_px, moves=((5, 120, 1.8),)), 2: person(300, 440, moves=((5, 120, 1.8),))}
+    return frames_of(people, 120, absent={(f, 1) for f in range(1, 96)})
+
+
 def test_a_lead_on_only_some_frames_names_nobody_at_the_end():
-    # 50 px = ours_front_margin (0.25 heights) ahead: the 2 px box jitter puts him ahead by the
-    # margin on about half of the common frames, under ours_front_share (0.6).
-    released = replay(late_guide(50.0))
-    assert roles_on(released, 110) == {1: MEMBER, 2: MEMBER}
-    # ... and 60 px ahead is the margin on every one of them.
-    assert roles_on(replay(late_guide(60.0)), 110) == {1: LEADER, 2: MEMBER}
+    # 50 px ahead and 26 px beside: the lead is just under ours_primary_margin (2) times the
+    # sideways offset, and the 2 px box jitter puts the follower behind him (not beside) on 7 of
+    # the 25 common frames only (measured along the walk), under ours_front_share (0.6): nobody.
+    assert roles_on(replay(late_guide_beside(26.0)), 110) == {1: MEMBER, 2: MEMBER}
+    # ... 22 px beside is behind on 24 of them; so is a lead of a quarter height straight ahead
+    # (50 px, no offset) and one of 20 px (a tenth of a height: no minimum lead is asked along
+    # the walk, only the follower behind).
+    for frames in (late_guide_beside(22.0), late_guide(50.0), late_guide(20.0)):
+        assert roles_on(replay(frames), 110) == {1: LEADER, 2: MEMBER}
 
 
 def test_two_people_each_ahead_on_some_frames_name_nobody_at_the_end():
     # Fast walkers (8 px/frame); the late guide starts 60 px ahead and the follower, speeding up
-    # to 13 px/frame on frame 96, passes him: each is front-most by the margin on a few frames.
+    # to 13 px/frame on frame 96, passes him: each is front-most, the other behind, on a few frames.
     # With the share asked for lowered to 0.1, only "nobody else front-most" stops a leader.
     people = {1: person(360, 440, moves=((5, 120, 8.0),)), 2: person(300, 440, moves=((5, 95, 8.0), (96, 120, 13.0)))}
     frames = frames_of(people, 120, absent={(f, 1) for f in range(1, 96)})
@@ -283,8 +292,8 @@ def test_two_people_each_ahead_on_some_frames_name_nobody_at_the_end():
         return logic, logic._front_in_hindsight(core)
 
     assert look_back(frames)[1] is None
-    # The same share with one person front-most on some frames only: he leads.
-    logic, leader = look_back(late_guide(50.0))
+    # The same share with one person front-most (the other behind) on some frames only: he leads.
+    logic, leader = look_back(late_guide_beside(26.0))
     assert leader == logic._person_of[1]
 
 
@@ -296,9 +305,9 @@ def test_the_end_of_clip_rule_leaves_a_named_leader_alone():
 
 
 def pair_abreast_and_a_still_gesturer():
-    """Two walkers abreast (ids 1, 2: 30 px apart, under the 50 px front margin) and, far from
+    """Two walkers abreast (ids 1, 2: 30 px apart across the walk, 4 px along it) and, far from
     them, a man standing still whose box moves inside (id 3: motion share 0.06, never walking)."""
-    return {1: person(100, 440, moves=((5, 120, 1.8),)), 2: person(130, 444, moves=((5, 120, 1.8),)),
+    return {1: person(100, 440, moves=((5, 120, 1.8),)), 2: person(104, 470, moves=((5, 120, 1.8),)),
             3: person(1100, 440, gestures=((5, 120),))}
 
 

@@ -126,3 +126,19 @@ def per_person(frame: np.ndarray, ids: np.ndarray, xywh: np.ndarray):
     f, i, b = frame[order], ids[order], xywh[order]
     cuts = np.flatnonzero(np.diff(i)) + 1
     yield from zip(np.split(f, cuts), np.split(i, cuts), np.split(b, cuts))
+
+
+def walks_behind(front: np.ndarray, second: np.ndarray, heading: np.ndarray, ratio: float) -> np.ndarray:
+    """Whether the runner-up (foot ``second``) walks behind the front-most person (foot
+    ``front``), not beside them: along the two's heading (a vector, any length but not zero) the
+    lead is at least ``ratio`` times the sideways offset. A pair abreast whose line is a little
+    askew of their heading shows one of them "in front" by a margin as large as the sideways
+    gap; that is no leader (annotations/PROTOCOL.md R4). Arrays (..., 2) -> bool (...): the same
+    test for one pair on a video frame (``--roles ours``) and for every frame of a trajectory
+    file at once (``analyze-tracks --pedestrians``). The sideways offset is taken absolute, so a
+    mirror image answers the same."""
+    gap = np.asarray(front, float) - np.asarray(second, float)
+    d = np.asarray(heading, float)
+    lead = gap[..., 0] * d[..., 0] + gap[..., 1] * d[..., 1]
+    side = np.abs(gap[..., 1] * d[..., 0] - gap[..., 0] * d[..., 1])
+    return lead >= ratio * side

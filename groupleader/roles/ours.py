@@ -30,7 +30,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   non-member (4.2).
 * **Leader**, in this order: the initiator (paper 4.2: the leader "initiates the movement"),
   whose onset precedes every other group member's by ``ours_onset_tie`` frames; else the person
-  in front in the walking direction by ``ours_front_margin`` heights on ``ours_front_share`` of
+  in front in the walking direction, with the runner-up behind, not beside (along the two's
+  heading a lead of ``ours_primary_margin`` times the sideways offset), on ``ours_front_share`` of
   the group's judged frames (at least ``ours_min_common``, on frames with ``ours_front_quorum``
   of the group in view); else, for a standing group, the one who gesticulates the most (3.1),
   by ``ours_primary_margin``. Nobody qualifies (a pair abreast): no leader, all members. An

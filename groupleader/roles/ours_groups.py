@@ -23,10 +23,12 @@ link never joins two groups the links above made: two groups walking abreast, or
 a pair that overtakes it, stay two. Distances are in body heights, as everywhere in the role logics (Hall's
 proxemics scaled by the person's height), so pixel boxes and ground-plane metres compare.
 
-Roles: in each group the leader is the one in front along the group's walking direction by
-``ours_front_margin`` heights on ``ours_front_share`` of the frames the group walks with two or
-more members in view (the front rule of ``--roles ours``); nobody qualifies (a pair abreast):
-no leader. The group together longest (summed linked seconds over its pairs) carries
+Roles: in each group the leader is the one in front along the group's walking direction, with
+the runner-up behind them, not beside (along the two's own heading the lead is at least
+``ours_primary_margin`` times the sideways offset), on ``ours_front_share`` of the frames the
+group walks with two or more members in view: the front rule of ``--roles ours``, the same
+test (:func:`groupleader.roles.common.walks_behind`). Nobody qualifies (a pair abreast): no
+leader. The group together longest (summed linked seconds over its pairs) carries
 leader/member in ``roles``; everyone else is a non-member there and keeps their group id and
 in-group role (as ``--roles ours`` does).
 """
@@ -36,6 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from groupleader.core.types import LEADER, MEMBER, NON_MEMBER, Detections, MotionBox
+from groupleader.roles.common import walks_behind
 from groupleader.roles.pair_evidence import PairLink, candidate_pairs, evidence_tracks, in_step
 from groupleader.roles.pair_model import learned_links
 
@@ -114,8 +117,9 @@ def components(links: list[PairLink], people: list[int]) -> list[list[int]]:
 
 
 def front_leader(group: list[int], tracks: dict[int, tuple], roles: RoleParams) -> int | None:
-    """The member in front along the group's mean walking direction by ``ours_front_margin``
-    heights on at least ``ours_front_share`` of the frames it walks with two or more in view."""
+    """The member front-most along the group's mean walking direction with the runner-up behind,
+    not beside (:func:`walks_behind` along the two's mean velocity, else the group's direction),
+    on at least ``ours_front_share`` of the frames it walks with two or more in view."""
     frames = np.unique(np.concatenate([tracks[t][0] for t in group]))
     n = len(frames)
     feet = np.full((len(group), n, 2), np.nan)
@@ -132,13 +136,18 @@ def front_leader(group: list[int], tracks: dict[int, tuple], roles: RoleParams) 
     if not judged.any():
         return None
     unit = direction[judged] / norm[judged, None]
-    scale = np.nanmedian(height[:, judged], axis=0)
-    proj = (feet[:, judged] * unit[None]).sum(axis=2) / scale[None]
+    proj = (feet[:, judged] * unit[None]).sum(axis=2)
     proj = np.where(here[:, judged], proj, -np.inf)
     top = np.argsort(-proj, axis=0)
     cols = np.arange(proj.shape[1])
-    lead = proj[top[0], cols] - proj[top[1], cols]
-    wins = np.bincount(top[0][lead >= roles.ours_front_margin], minlength=len(group))
+    first, second = feet[:, judged][top[0], cols], feet[:, judged][top[1], cols]
+    # The two's own heading (velocities are in heights/s), as on video: a file following a
+    # curved path has its front pair's heading, not the whole group's mean.
+    pair = vel[:, judged][top[0], cols] + vel[:, judged][top[1], cols]
+    still = ~(np.hypot(*pair.T) > 0)  # standing still together, or no velocity: the group's
+    heading = np.where(still[:, None], unit, pair)
+    wins = np.bincount(top[0][walks_behind(first, second, heading, roles.ours_primary_margin)],
+                       minlength=len(group))
     best = int(np.argmax(wins))
     return group[best] if wins[best] >= roles.ours_front_share * proj.shape[1] else None
 

@@ -7,11 +7,10 @@ A part of :class:`groupleader.roles.ours.OurRoles`, which holds the state (``tra
 
 from __future__ import annotations
 
-import statistics
-
 import numpy as np
 
 from groupleader.core.types import LEADER, MEMBER
+from groupleader.roles.common import walks_behind
 from groupleader.roles.ours_tracks import TrackEvidence
 
 
@@ -35,10 +34,10 @@ class LeaderChoice:
             self.leaders = sorted(set(self.leaders) | {leader})
 
     def _front_in_hindsight(self, core: list[int]) -> int | None:
-        """The one person front-most (by ``ours_front_margin``, in the group's walking direction
-        now) on at least ``ours_front_share`` of the last ``ours_cohesion_window`` frames on
-        which all of ``core`` were seen, at least ``ours_min_common`` of them (the common frames a
-        pair link needs), with nobody else
+        """The one person front-most (in the group's walking direction now, with the runner-up
+        behind, not beside: :func:`walks_behind`) on at least ``ours_front_share`` of the last
+        ``ours_cohesion_window`` frames on which all of ``core`` were seen, at least
+        ``ours_min_common`` of them (the common frames a pair link needs), with nobody else
         front-most on any; else None. The running front rule only counts frames on which the
         group already existed and everyone's velocity was known; looking back, every common
         sighting of the window counts."""
@@ -51,14 +50,13 @@ class LeaderChoice:
         common = sorted(set.intersection(*(set(f) for f in feet)))
         if len(common) < max(1, self.p.ours_min_common):
             return None
-        scale = float(statistics.median([ev.height for ev in evs]))  # one scale, as in _score_front
         wins: dict[int, int] = {}
         for frame in common:
-            proj = sorted(((float(f[frame] @ d) / scale, ev.tid, k) for k, (f, ev) in enumerate(zip(feet, evs))),
+            proj = sorted(((float(f[frame] @ d), ev.tid, k) for k, (f, ev) in enumerate(zip(feet, evs))),
                           reverse=True)
-            (a, tid, first), (b, _, second) = proj[0], proj[1]
-            if a - b >= self.p.ours_front_margin and self._behind(feet[first][frame], feet[second][frame],
-                                                                  self._heading(evs[first], evs[second], d)):
+            (_, tid, first), (_, _, second) = proj[0], proj[1]
+            if walks_behind(feet[first][frame], feet[second][frame], self._heading(evs[first], evs[second], d),
+                            self.p.ours_primary_margin):
                 wins[tid] = wins.get(tid, 0) + 1
         if len(wins) != 1:
             return None
@@ -72,20 +70,21 @@ class LeaderChoice:
         return unit_mean(vs, sum(self.tracks[t].last_seen == frame for t in core))
 
     def _score_front(self, core: list[int], frame: int) -> None:
-        """The front-most present member (by ``ours_front_margin`` heights) wins this frame."""
+        """The front-most present member wins this frame while the runner-up walks behind, not
+        beside (:func:`walks_behind`): a lead along the walk alone is no test, since two people
+        abreast always show one of them a little ahead."""
         d = self._direction(core, frame)
         here = [t for t in core if self.tracks[t].last_seen == frame]
         if d is None or len(here) < 2 or len(here) < self.p.ours_front_quorum * len(core):
             return
-        # One scale for everyone: dividing each foot by its own height would turn a few pixels
-        # of HOG box-size jitter into a lead of many heights far from the image origin.
-        scale = float(statistics.median([self.tracks[t].height for t in here]))
-        proj = sorted(((float(self.tracks[t].foot @ d) / scale, t) for t in here), reverse=True)
+        # Feet projected in pixels, not each divided by its own height: that would turn a few
+        # pixels of HOG box-size jitter into a lead of many heights far from the image origin.
+        proj = sorted(((float(self.tracks[t].foot @ d), t) for t in here), reverse=True)
         for _, t in proj:
             self.tracks[t].front_chances += 1.0
-        (a, first), (b, second) = proj[0], proj[1]
+        (_, first), (_, second) = proj[0], proj[1]
         one, two = self.tracks[first], self.tracks[second]
-        if a - b >= self.p.ours_front_margin and self._behind(one.foot, two.foot, self._heading(one, two, d)):
+        if walks_behind(one.foot, two.foot, self._heading(one, two, d), self.p.ours_primary_margin):
             one.front_wins += 1.0
 
     @staticmethod
@@ -97,16 +96,6 @@ class LeaderChoice:
         v = one.velocity / one.height + two.velocity / two.height
         n = float(np.hypot(*v))
         return v / n if n > 0 else d
-
-    def _behind(self, front: np.ndarray, second: np.ndarray, d: np.ndarray) -> bool:
-        """Whether the runner-up (foot ``second``) walks behind the front-most person (foot
-        ``front``), not beside them: along the two's own heading ``d`` the lead is at least
-        ``ours_primary_margin`` times the sideways offset. A pair abreast whose line is a little
-        askew of their heading shows one of them "in front" by a margin as large as the
-        sideways gap; that is no leader (annotations/PROTOCOL.md R4)."""
-        gap = front - second
-        lead, side = float(gap @ d), abs(float(gap @ np.array((-d[1], d[0]))))
-        return lead >= self.p.ours_primary_margin * side
 
     def _incumbent(self, gid: int, core: list[int]) -> int | None:
         """The group's leader so far: its own, else a leader of the last decision now in it."""

@@ -115,11 +115,12 @@ class RoleParams:
     #: (synthetic seed 111, never tuned on: 100 -> 25 %), whose early speed is 1.25-1.4 times
     #: the group's there: kept.
     ours_cam_speed_ratio: float = 1.25
-    #: Front-most in the walking direction by at least this many heights (PROTOCOL.md R3: a
-    #: quarter of a box height) on at least this share of the group's moving frames = leader.
-    ours_front_margin: float = 0.25
+    #: Front-most in the walking direction (PROTOCOL.md R3), with the runner-up walking behind,
+    #: not beside (``ours_primary_margin``), on at least this share of the group's judged
+    #: frames = leader; on video and on trajectories alike. A lead of a quarter height along the
+    #: walk, asked besides until docs/notebook/2026-12-24-fewer-knobs.md "Fifth pass", changed
+    #: no answer on the suite, the synthetic or the moving-camera runs at 0: removed.
     ours_front_share: float = 0.6
-    #: ... and only while the runner-up walks behind, not beside (``ours_primary_margin``).
     #: Two clusters of people merge into one group when at least this share of their pairs
     #: seen together are linked (average linkage; 0 would chain them by any single link).
     ours_group_linkage: float = 0.5
