@@ -144,7 +144,7 @@ def front_leader(group: list[int], tracks: dict[int, tuple], roles: RoleParams) 
     # The two's own heading (velocities are in heights/s), as on video: a file following a
     # curved path has its front pair's heading, not the whole group's mean.
     pair = vel[:, judged][top[0], cols] + vel[:, judged][top[1], cols]
-    still = ~(np.hypot(*pair.T) > 0)  # standing still together, or no velocity: the group's
+    still = ~(np.hypot(*pair.T) > 0)  # the two stand (or have no velocity): the group's direction
     heading = np.where(still[:, None], unit, pair)
     wins = np.bincount(top[0][walks_behind(first, second, heading, roles.ours_primary_margin)],
                        minlength=len(group))

@@ -77,8 +77,9 @@ class LeaderChoice:
         here = [t for t in core if self.tracks[t].last_seen == frame]
         if d is None or len(here) < 2 or len(here) < self.p.ours_front_quorum * len(core):
             return
-        # Feet projected in pixels, not each divided by its own height: that would turn a few
-        # pixels of HOG box-size jitter into a lead of many heights far from the image origin.
+        # Only the order of the projections counts (the behind test is a ratio): no scale, and no
+        # foot divided by its own height, which would let a few pixels of HOG box-size jitter
+        # reorder people far from the image origin.
         proj = sorted(((float(self.tracks[t].foot @ d), t) for t in here), reverse=True)
         for _, t in proj:
             self.tracks[t].front_chances += 1.0
