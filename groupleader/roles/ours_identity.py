@@ -119,14 +119,8 @@ class PersonIdentity:
             if pid is not None:
                 left[k] = pid
             fresh.append(k)
-        pairs = []
-        for k in fresh:
-            for pid, ev in self.tracks.items():
-                if pid in taken or ev.last_seen >= frame or frame - ev.last_seen > self.p.ours_stitch_gap or left.get(k) == pid:
-                    continue
-                gap = self._predicted_gap(ev, boxes[k], frame)
-                if gap <= self.p.ours_stitch:
-                    pairs.append((gap, k, pid))
+        pairs = [(gap, k, pid) for k in fresh
+                 for gap, pid in self._lost_near(boxes[k], frame, before=frame, exclude=taken | {left.get(k)})]
         for _, k, pid in sorted(pairs):
             if out[k] < 0 and pid not in taken:
                 out[k] = pid
@@ -153,20 +147,27 @@ class PersonIdentity:
         the next; on the original a new id took her box at 0.50). Not longer: a person lost
         within the window whom the returning id walks past many frames later is not her
         (docs/notebook/2026-12-24-mirror-2.md, third pass)."""
-        best = None
-        for q, ev in self.tracks.items():
-            if (q == pid or q in taken or q in held or ev.last_seen >= since
-                    or frame - ev.last_seen > self.p.ours_stitch_gap):
-                continue
-            gap = self._predicted_gap(ev, boxes[k], frame)
-            if gap <= self.p.ours_stitch and (best is None or gap < best[0]):
-                best = (gap, q)
-        if best is None:
+        near = self._lost_near(boxes[k], frame, before=since, exclude=taken | held | {pid})
+        if not near:
             return False
-        q = best[1]
+        q = min(near, key=lambda c: c[0])[1]  # the nearest; the first in person order on a tie
         out[k] = q
         taken.add(q)
         return True
+
+    def _lost_near(self, box: np.ndarray, frame: int, *, before: int, exclude: set) -> list[tuple[float, int]]:
+        """(gap, person) for each person not in ``exclude``, unseen since before frame ``before`` and
+        for at most ``ours_stitch_gap`` frames, whose predicted foot is within ``ours_stitch``
+        heights of ``box`` (in person order): who a new track id, or a returning one on trial,
+        may continue."""
+        near = []
+        for q, ev in self.tracks.items():
+            if q in exclude or ev.last_seen >= before or frame - ev.last_seen > self.p.ours_stitch_gap:
+                continue
+            gap = self._predicted_gap(ev, box, frame)
+            if gap <= self.p.ours_stitch:
+                near.append((gap, q))
+        return near
 
     def _carry(self, tid: int, pid: int, frame: int) -> None:
         """Track id ``tid`` carries person ``pid`` from ``frame`` on (since then, if it did not already)."""
