@@ -280,6 +280,7 @@ def frame_map(frames: np.ndarray, copy: Copy) -> tuple[np.ndarray, np.ndarray]:
 
 
 def copy_range(first: int | None, last: int | None, copy: Copy) -> tuple[int | None, int | None]:
+    """An inclusive frame range in the copy's numbers (:func:`dropped_range` or :func:`renumber_range`)."""
     if copy.drop:
         return dropped_range(first, last, copy.drop)
     return renumber_range(first, last, copy.step)
@@ -295,6 +296,11 @@ def copy_sampling_rate(rate: int, step: int) -> int:
     """Sampling rate of a copy keeping every ``step``-th frame: ``rate / step`` when that is whole
     (the same sample times), else ``rate`` (every step-th of the original's sample times)."""
     return rate // step if rate % step == 0 else rate
+
+
+def copy_rate(rate: int, copy: Copy) -> int:
+    """The copy's sampling rate (:func:`dropped_sampling_rate` or :func:`copy_sampling_rate`)."""
+    return dropped_sampling_rate(rate, copy.drop) if copy.drop else copy_sampling_rate(rate, copy.step)
 
 
 def gamma_lut(gamma: float) -> np.ndarray:
@@ -452,9 +458,8 @@ def make_copy(job: dict) -> dict:
     with (out / "gt" / "gt.txt").open("w", encoding="utf-8") as fh:
         for r in rows:
             fh.write(",".join([str(int(r[0])), str(int(r[1]))] + [_fmt(round(v, 4)) for v in r[2:]]) + "\n")
-    _write_roles(video.roles, out / "roles.csv", copy.step, drop=copy.drop)
-    rate = (dropped_sampling_rate(video.sampling_rate, copy.drop) if copy.drop
-            else copy_sampling_rate(video.sampling_rate, copy.step))
+    _write_roles(video.roles, out / "roles.csv", copy)
+    rate = copy_rate(video.sampling_rate, copy)
     facts = {"sequence": video.name, "copy": copy.name, "frames": count, "size": list(size), "fps": fps,
              "sampling_rate": rate,
              "end": None if video.end is None else copy_range(None, video.end, copy)[1],
@@ -463,7 +468,7 @@ def make_copy(job: dict) -> dict:
     return facts
 
 
-def _write_roles(src: Path | None, dst: Path, step: int, drop: int = 0) -> None:
+def _write_roles(src: Path | None, dst: Path, copy: Copy) -> None:
     """Roles stay; only a row's frame range is renumbered (half-rate and drop-5th copies)."""
     import csv
 
@@ -474,9 +479,8 @@ def _write_roles(src: Path | None, dst: Path, step: int, drop: int = 0) -> None:
     with open(dst, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
         for k, row in enumerate(rows):
-            if k and len(row) >= 4 and (step > 1 or drop) and not row[0].startswith("#"):
-                first, last = int(row[2]) if row[2] else None, int(row[3]) if row[3] else None
-                lo, hi = dropped_range(first, last, drop) if drop else renumber_range(first, last, step)
+            if k and len(row) >= 4 and (copy.step > 1 or copy.drop) and not row[0].startswith("#"):
+                lo, hi = copy_range(int(row[2]) if row[2] else None, int(row[3]) if row[3] else None, copy)
                 if lo is not None and hi is not None and lo > hi:
                     continue  # no kept frame in the range: the id has no box there either
                 row = row[:2] + ["" if lo is None else str(lo), "" if hi is None else str(hi)] + row[4:]

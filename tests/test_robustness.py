@@ -122,7 +122,7 @@ def test_gt_rows_of_combined_and_dropped_copies(rb):
 def test_half_rate_roles_keep_their_roles(rb, tmp_path):
     src = tmp_path / "roles.csv"
     src.write_text("id,role,first_frame,last_frame\n1,leader,,\n2,member,2,6\n3,member,4,4\n")
-    rb._write_roles(src, tmp_path / "out.csv", 2)
+    rb._write_roles(src, tmp_path / "out.csv", rb.BY_NAME["half-rate"])
     assert (tmp_path / "out.csv").read_text() == "id,role,first_frame,last_frame\n1,leader,,\n2,member,2,3\n"
 
 
@@ -205,7 +205,7 @@ def test_every_fifth_frame_dropped_by_hand(rb):
 def test_dropped_frame_roles_keep_their_roles(rb, tmp_path):
     src = tmp_path / "roles.csv"
     src.write_text("id,role,first_frame,last_frame\n1,leader,,\n2,member,4,11\n3,member,10,10\n")
-    rb._write_roles(src, tmp_path / "out.csv", 1, drop=5)
+    rb._write_roles(src, tmp_path / "out.csv", rb.BY_NAME["drop-5th"])
     assert (tmp_path / "out.csv").read_text() == "id,role,first_frame,last_frame\n1,leader,,\n2,member,4,9\n"
 
 
