@@ -136,14 +136,14 @@ def front_leader(group: list[int], tracks: dict[int, tuple], roles: RoleParams) 
     if not judged.any():
         return None
     unit = direction[judged] / norm[judged, None]
-    proj = (feet[:, judged] * unit[None]).sum(axis=2)
-    proj = np.where(here[:, judged], proj, -np.inf)
+    feet, vel = feet[:, judged], vel[:, judged]
+    proj = np.where(here[:, judged], (feet * unit[None]).sum(axis=2), -np.inf)
     top = np.argsort(-proj, axis=0)
     cols = np.arange(proj.shape[1])
-    first, second = feet[:, judged][top[0], cols], feet[:, judged][top[1], cols]
+    first, second = feet[top[0], cols], feet[top[1], cols]
     # The two's own heading (velocities are in heights/s), as on video: a file following a
     # curved path has its front pair's heading, not the whole group's mean.
-    pair = vel[:, judged][top[0], cols] + vel[:, judged][top[1], cols]
+    pair = vel[top[0], cols] + vel[top[1], cols]
     still = ~(np.hypot(*pair.T) > 0)  # the two stand (or have no velocity): the group's direction
     heading = np.where(still[:, None], unit, pair)
     wins = np.bincount(top[0][walks_behind(first, second, heading, roles.ours_primary_margin)],
