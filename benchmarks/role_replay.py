@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import copy as copylib
+import dataclasses
 import json
 import pickle
 import shutil
@@ -87,8 +88,11 @@ class _Recorder:
             for result in real_run(frames, params, **kw):
                 i = result.frame.index
                 rec.order.append(i)
+                # A frame analysed reduced (pipeline.max_side): the writer got its boxes in input
+                # pixels, the role logic in analysed ones; keep the factor to scale them alike.
                 rec.results[i] = {"time_ns": result.frame.time_ns, "motion": result.motion,
-                                  "camera": result.camera, "history": result.history}
+                                  "camera": result.camera, "history": result.history,
+                                  "scale": getattr(result.frame, "scale", None)}
                 yield result
 
         video.ActivenessFilter, video.make_role_logic, video.run, video._mapped = Filter, make, run, mapped
@@ -163,7 +167,11 @@ def replay_one(path: Path, sets: dict[str, str], out_dir: Path, check: bool) -> 
     blank = np.zeros((1, 1, 3), np.uint8)
     for i in data["order"]:
         res = data["results"][i]
-        writer.write(FrameResult(Frame(i, res["time_ns"], blank), res["motion"], decided[i], res["history"], None,
+        dets = decided[i]
+        if res.get("scale") is not None:  # analysed reduced: boxes back in input pixels
+            sx, sy = res["scale"]
+            dets = dataclasses.replace(dets, xywh=dets.xywh * np.array([sx, sy, sx, sy]))
+        writer.write(FrameResult(Frame(i, res["time_ns"], blank), res["motion"], dets, res["history"], None,
                                  camera=res["camera"]))
     writer.close(extra={"annotated_frames": None, "resolved": {}})
     video = next(v for v in read_manifest(data["manifest"]).videos if v.name == r["sequence"])
