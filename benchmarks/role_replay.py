@@ -16,6 +16,9 @@ Usage::
     PYTHONPATH=. nice python benchmarks/role_replay.py record --cache /tmp/me/cache --rec /tmp/me/rec
     PYTHONPATH=. python benchmarks/role_replay.py replay --rec /tmp/me/rec --check
     PYTHONPATH=. python benchmarks/role_replay.py replay --rec /tmp/me/rec --set roles.ours_swap=0.3 --json x.json
+    # the second report split (robustness.py --split fresh; its HOG cache), replayed in seconds after:
+    PYTHONPATH=. nice python benchmarks/role_replay.py record --cache /tmp/me/fresh --rec /tmp/me/frec \
+        --copies original resize-0.75x resize-1.25x blur-1.5 contrast-0.7 bright+25 crop-right-top-10 mirror-1.1x drop-5th
 """
 
 from __future__ import annotations
@@ -42,6 +45,9 @@ from benchmarks import robustness
 SPLIT_REPORT = ("mp4v", "jpeg30", "resize-0.9x", "resize-1.1x", "gamma-0.7", "gamma-1.4", "crop-left-10",
                 "fps-0.7x", "fps-1.4x", "mirror-0.9x")
 SPLIT_TUNING = ("original", "mirror", "half-rate", "noise-4")
+#: The second report split (robustness.py --split fresh): record it with ``record --copies original
+#: resize-0.75x ...`` (every name of robustness.FRESH_COPIES); its means print as ``fresh-*``.
+SPLIT_FRESH = tuple(c.name for c in robustness.FRESH_COPIES)
 
 
 class _Recorder:
@@ -230,7 +236,7 @@ def summary(records: list[dict]) -> dict:
     """Mean general average over the copies of each split, per speed."""
     out = {}
     for speed in ("all", "fast"):
-        for split, copies in (("report", SPLIT_REPORT), ("tuning", SPLIT_TUNING)):
+        for split, copies in (("report", SPLIT_REPORT), ("tuning", SPLIT_TUNING), ("fresh", SPLIT_FRESH)):
             gens = []
             for c in copies:
                 vals = [r["accuracy"] for r in records if r["speed"] == speed and r["copy"] == c]
