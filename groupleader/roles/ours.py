@@ -32,8 +32,8 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   whose onset precedes every other group member's by ``ours_onset_tie`` frames; else the person
   in front in the walking direction, with the runner-up behind, not beside (along the two's
   heading a lead of ``ours_primary_margin`` times the sideways offset), on ``ours_front_share`` of
-  the group's judged frames (at least ``ours_min_common``, on frames with ``ours_front_quorum``
-  of the group in view); else, for a standing group, the one who gesticulates the most (3.1),
+  the frames on which that person was judged with the group (decayed; at least ``ours_min_common``,
+  on frames with ``ours_front_quorum`` of the group in view); else, for a standing group, the one who gesticulates the most (3.1),
   by ``ours_primary_margin``. Nobody qualifies (a pair abreast): no leader, all members. An
   initiator is not dropped for nobody, and a leader who walks ahead out of range stays with the
   group he led for ``ours_cohesion_window`` frames. When the video ends, a group still without

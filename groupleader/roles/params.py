@@ -116,8 +116,10 @@ class RoleParams:
     #: the group's there: kept.
     ours_cam_speed_ratio: float = 1.25
     #: Front-most in the walking direction (PROTOCOL.md R3), with the runner-up walking behind,
-    #: not beside (``ours_primary_margin``), on at least this share of the group's judged
-    #: frames = leader; on video and on trajectories alike. A lead of a quarter height along the
+    #: not beside (``ours_primary_margin``), on at least this share of the frames on which that
+    #: person was judged with the group = leader; on video and on trajectories alike. (A share of
+    #: the frames the longest-judged member has seen instead lost PETS09-S3-MF1 copies 1-7 points:
+    #: docs/notebook/2026-12-24-fresh-replay.md.) A lead of a quarter height along the
     #: walk, asked besides until docs/notebook/2026-12-24-fewer-knobs.md "Fifth pass", changed
     #: no answer on the suite, the synthetic or the moving-camera runs at 0: removed.
     ours_front_share: float = 0.6
