@@ -293,6 +293,35 @@ def test_walker_in_a_nearer_lane_is_not_linked_to_the_far_pair():
     assert groups[1] == groups[2] >= 0
 
 
+def test_passer_by_in_step_beside_a_pair_at_another_depth_is_not_taken_into_it():
+    # A pair walking 60 px (0.3 heights) apart and a passer-by nearer the camera (250 px box,
+    # foot 30 px lower) at the pair's image speed, 165 px ahead of the front one: 0.75 mean
+    # heights from him (within ours_near, 0.9; one depth by heights and speeds, sqrt(1.25 x 1)),
+    # so 2.5 times the pair's own spacing. Judged against that spacing he is no companion of
+    # theirs; judged on ours_near alone (ratio 0: off) he joins them and, in front, leads them.
+    walk = ((1, 200, 2.0),)
+    people = {1: person(300, moves=walk), 2: person(360, moves=walk),
+              3: person(525, 470, moves=walk, height=250)}
+    released = run(people, 200)
+    roles, groups = roles_on(released, 150), groups_on(released, 150)
+    assert groups[3] == -1 and roles[3] == NON_MEMBER
+    assert groups[1] == groups[2] >= 0
+    off = run(people, 200, params=RoleParams(mode="ours", ours_spacing_ratio=0.0))
+    assert groups_on(off, 150)[3] == groups_on(off, 150)[1] >= 0
+    assert roles_on(off, 150)[3] == LEADER
+
+
+def test_a_walking_group_of_five_spread_half_a_height_to_more_than_one_stays_one_group():
+    # Five in step, neighbours 0.54-0.6 heights apart, the two furthest 1.2 heights: every pair
+    # within ours_near is within twice the spacing of its nearer neighbours, so nobody is beside
+    # the group and it is one group of five.
+    walk = ((1, 200, 2.0),)
+    spots = {1: (100, 440), 2: (210, 440), 3: (320, 440), 4: (160, 540), 5: (280, 540)}
+    people = {i: person(x, y, moves=walk) for i, (x, y) in spots.items()}
+    groups = groups_on(run(people, 200), 150)
+    assert len(set(groups.values())) == 1 and groups[1] >= 0
+
+
 def test_pair_with_one_box_sized_too_big_is_still_linked():
     # Two people walking abreast at one image speed; HOG's box on one of them is 1.3 times the
     # other's (a box covering two people). The image speeds say one depth, so the depth ratio

@@ -160,20 +160,20 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         decay = 1.0 - 1.0 / max(2, self.p.ours_history)
         for key in self.together:
             self.together[key] *= decay
-        for a in range(len(present)):
-            for b in range(a + 1, len(present)):
-                key = (present[a], present[b])
-                ta, tb = self.tracks[key[0]], self.tracks[key[1]]
-                dist = self._gap(ta, tb)
-                self.near[key] = self.near.get(key, 0) + int(dist <= self.p.ours_near)
-                flag = self._linked_now(ta, tb, dist)
-                if flag is None:  # no evidence either way (ours_standing_links)
-                    continue
-                self.pairs.setdefault(key, deque(maxlen=max(1, self.p.ours_cohesion_window))).append(flag)
-                self.together[key] = self.together.get(key, 0.0) + flag
-                self.tally[key] = self.tally.get(key, 0) + flag
-                if flag:
-                    self.last_link[key] = frame
+        gaps = {(a, b): self._gap(self.tracks[a], self.tracks[b])
+                for i, a in enumerate(present) for b in present[i + 1:]}
+        flags = {key: self._linked_now(self.tracks[key[0]], self.tracks[key[1]], dist) for key, dist in gaps.items()}
+        for key, dist in gaps.items():
+            self.near[key] = self.near.get(key, 0) + int(dist <= self.p.ours_near)
+            # Near is also judged against the pair's own group's spacing (``ours_spacing_ratio``).
+            flag = 0 if self._spaced_out(key, dist, gaps, flags) else flags[key]
+            if flag is None:  # no evidence either way (ours_standing_links)
+                continue
+            self.pairs.setdefault(key, deque(maxlen=max(1, self.p.ours_cohesion_window))).append(flag)
+            self.together[key] = self.together.get(key, 0.0) + flag
+            self.tally[key] = self.tally.get(key, 0) + flag
+            if flag:
+                self.last_link[key] = frame
         self._prune(frame)
         return persons
 

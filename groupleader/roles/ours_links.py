@@ -1,7 +1,9 @@
 """Pair evidence and links (``--roles ours``): whether two people are together now.
 
 A pair is linked on a frame when near and co-moving at one depth (``ours_near``,
-``ours_velocity_rel``, depths by heights and image speeds); its affinity is the share of its last
+``ours_velocity_rel``, depths by heights and image speeds); a pair further apart than
+``ours_spacing_ratio`` times either one's distance to another companion is not linked on that
+frame (near is judged against the group's own spacing as well); its affinity is the share of its last
 ``ours_cohesion_window`` common frames linked; linked at ``ours_affinity``. A part of :class:`groupleader.roles.ours.OurRoles`, which holds the
 pair state (``pairs``, ``linked``, ``tally``, ``near``).
 """
@@ -53,6 +55,28 @@ class PairLinks:
             return None  # a linked pair in step, further apart: a file stretching, not parting
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
+
+    def _spaced_out(self, key: tuple[int, int], dist: float, gaps: dict[tuple[int, int], float],
+                    flags: dict[tuple[int, int], int | None]) -> bool:
+        """True when the pair ``key``, ``dist`` apart and within ``ours_near``, is more than
+        ``ours_spacing_ratio`` times further apart than either of them is from a companion seen
+        now: a third person linked to them, or near and co-moving with them on this frame
+        (``flags``, :meth:`_linked_now` of every pair seen; ``gaps``, their :meth:`_gap`).
+
+        Near is then judged against the group's own spacing as well as the absolute
+        ``ours_near``: a passer-by walking in step beside a pair two or three times their own
+        spacing away (PETS09-S2L1: 0.8 heights from a pair 0.3 apart, at another depth) is not
+        linked to it on that frame, as he would not be beyond ``ours_near``; within a group that
+        spreads out evenly (a file, visitors round their guide) each pair is within the ratio of
+        its nearer neighbours. The companion is judged on this frame (not only on the links), so
+        a passer-by who walks beside the pair from its first frame is kept out as well."""
+        ratio = self.p.ours_spacing_ratio
+        if ratio <= 0 or dist > self.p.ours_near:
+            return False
+        own = min((d for k, d in gaps.items()
+                   if k != key and (k[0] in key or k[1] in key) and (flags[k] == 1 or k in self.linked)),
+                  default=float("inf"))
+        return dist > ratio * own
 
     def _one_depth(self, a: TrackEvidence, b: TrackEvidence) -> bool:
         """False when two walkers are at depths more than

@@ -12,7 +12,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
                  "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
-                 "ours_near:>=0 ours_height_ratio:>=1 "
+                 "ours_near:>=0 ours_spacing_ratio:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_primary_margin:>=0 "
@@ -94,6 +94,14 @@ class RoleParams:
     #: the last two) went in the third pass of docs/notebook/2026-12-24-fewer-knobs.md, where
     #: judging them at 0.9 lost nothing on the suite's report split.
     ours_near: float = 0.9
+    #: ... and no more than this many times as far apart as either of them is from another
+    #: companion seen on the frame (linked to them, or near and co-moving now): near is also
+    #: judged against the group's own spacing (``ours_links._spaced_out``); 0: off. Without it a
+    #: passer-by walking in step 0.8 heights beside a pair 0.3 apart on PETS09-S2L1 joined the
+    #: pair and led it. Tuned (tuning split, role replay): 2-3 gave the same answers, 1.5 split
+    #: PETS09-S3-MF1's guided group, 3.5 kept the passer-by; 2, the lower end, also keeps out
+    #: a walker at 2-2.5 times a pair's spacing (docs/notebook/2026-12-24-passer-by.md).
+    ours_spacing_ratio: float = 2.0
     #: ... and box heights within this ratio (people at other depths are not together): heights
     #: and image speeds for another depth (``_one_depth``).
     ours_height_ratio: float = 1.4
