@@ -314,12 +314,25 @@ def test_passer_by_in_step_beside_a_pair_at_another_depth_is_not_taken_into_it()
 def test_a_walking_group_of_five_spread_half_a_height_to_more_than_one_stays_one_group():
     # Five in step, neighbours 0.54-0.6 heights apart, the two furthest 1.2 heights: every pair
     # within ours_near is within twice the spacing of its nearer neighbours, so nobody is beside
-    # the group and it is one group of five.
+    # the group and it is one group of five (a ratio of 1.1 would split it).
     walk = ((1, 200, 2.0),)
     spots = {1: (100, 440), 2: (210, 440), 3: (320, 440), 4: (160, 540), 5: (280, 540)}
     people = {i: person(x, y, moves=walk) for i, (x, y) in spots.items()}
     groups = groups_on(run(people, 200), 150)
     assert len(set(groups.values())) == 1 and groups[1] >= 0
+
+
+def test_a_friend_beside_a_couple_arm_in_arm_stays_in_their_group():
+    # A couple 40 px (0.2 heights) apart and a friend 110 px (0.55 heights) ahead, in step at
+    # one depth: 2.75 times the couple's spacing, but within Hall's personal distance
+    # (ours_personal, 0.7 heights), so one group of three; judged on the spacing alone
+    # (ours_personal 0) the friend would be left out.
+    walk = ((1, 200, 2.0),)
+    people = {1: person(300, moves=walk), 2: person(340, moves=walk), 3: person(450, moves=walk)}
+    groups = groups_on(run(people, 200), 150)
+    assert groups[1] == groups[2] == groups[3] >= 0
+    alone = groups_on(run(people, 200, params=RoleParams(mode="ours", ours_personal=0.0)), 150)
+    assert alone[3] == -1 and alone[1] == alone[2] >= 0
 
 
 def test_pair_with_one_box_sized_too_big_is_still_linked():

@@ -10,7 +10,10 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   are linked when, over their last ``ours_cohesion_window`` common frames, they were mostly
   (``ours_affinity``) near (bottom-centre distance <= ``ours_near`` mean heights, heights within
   ``ours_height_ratio``) and co-moving (velocity difference small, at one depth by their heights
-  and image speeds; both standing that near counts, ``ours_standing_links``); a
+  and image speeds; both standing that near counts, ``ours_standing_links``), and not more
+  than ``ours_spacing_ratio`` times as far apart as either is from another companion unless
+  within ``ours_personal`` (near judged against the group's own spacing: a passer-by beside a
+  pair stays out); a
   linked pair still in step up to ``ours_keep_apart`` heights apart keeps its link (a file of
   visitors stretches behind its guide). Groups merge by average linkage
   (``ours_group_linkage``), so one link cannot chain strangers into a group. A link to someone

@@ -2,8 +2,9 @@
 
 A pair is linked on a frame when near and co-moving at one depth (``ours_near``,
 ``ours_velocity_rel``, depths by heights and image speeds); a pair further apart than
-``ours_spacing_ratio`` times either one's distance to another companion is not linked on that
-frame (near is judged against the group's own spacing as well); its affinity is the share of its last
+``ours_spacing_ratio`` times either one's distance to another companion, and beyond
+``ours_personal``, is not linked on that frame (near is judged against the group's own spacing as
+well); its affinity is the share of its last
 ``ours_cohesion_window`` common frames linked; linked at ``ours_affinity``. A part of :class:`groupleader.roles.ours.OurRoles`, which holds the
 pair state (``pairs``, ``linked``, ``tally``, ``near``).
 """
@@ -60,8 +61,9 @@ class PairLinks:
                     flags: dict[tuple[int, int], int | None]) -> bool:
         """True when the pair ``key``, ``dist`` apart and within ``ours_near``, is more than
         ``ours_spacing_ratio`` times further apart than either of them is from a companion seen
-        now: a third person linked to them, or near and co-moving with them on this frame
-        (``flags``, :meth:`_linked_now` of every pair seen; ``gaps``, their :meth:`_gap`).
+        now (a third person linked to them, or near and co-moving with them on this frame:
+        ``flags``, :meth:`_linked_now` of every pair seen; ``gaps``, their :meth:`_gap`), and
+        further apart than ``ours_personal``.
 
         Near is then judged against the group's own spacing as well as the absolute
         ``ours_near``: a passer-by walking in step beside a pair two or three times their own
@@ -76,7 +78,7 @@ class PairLinks:
         own = min((d for k, d in gaps.items()
                    if k != key and (k[0] in key or k[1] in key) and (flags[k] == 1 or k in self.linked)),
                   default=float("inf"))
-        return dist > ratio * own
+        return dist > max(ratio * own, self.p.ours_personal)  # friends beside a couple arm in arm stay in
 
     def _one_depth(self, a: TrackEvidence, b: TrackEvidence) -> bool:
         """False when two walkers are at depths more than

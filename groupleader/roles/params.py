@@ -12,7 +12,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
                  "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
-                 "ours_near:>=0 ours_spacing_ratio:>=0 ours_height_ratio:>=1 "
+                 "ours_near:>=0 ours_spacing_ratio:>=0 ours_personal:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_primary_margin:>=0 "
@@ -102,6 +102,13 @@ class RoleParams:
     #: PETS09-S3-MF1's guided group, 3.5 kept the passer-by; 2, the lower end, also keeps out
     #: a walker at 2-2.5 times a pair's spacing (docs/notebook/2026-12-24-passer-by.md).
     ours_spacing_ratio: float = 2.0
+    #: ... but a pair within this many mean heights is never too far apart for its group: the
+    #: outer edge of Hall's personal distance, 1.2 m, at which friends walk (Hall 1966, "The
+    #: Hidden Dimension"; 0.7 heights for 1.7 m people). Without it a friend 0.55 heights beside
+    #: a couple walking arm in arm 0.2 apart was left out of their group (tests/test_roles_ours.py);
+    #: 0.4-0.8 gave the tuning split's answers at ``ours_spacing_ratio`` 2, 0.9 (``ours_near``)
+    #: turns the test off (docs/notebook/2026-12-24-passer-by.md).
+    ours_personal: float = 0.7
     #: ... and box heights within this ratio (people at other depths are not together): heights
     #: and image speeds for another depth (``_one_depth``).
     ours_height_ratio: float = 1.4
