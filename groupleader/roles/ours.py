@@ -166,10 +166,11 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         gaps = {(a, b): self._gap(self.tracks[a], self.tracks[b])
                 for i, a in enumerate(present) for b in present[i + 1:]}
         flags = {key: self._linked_now(self.tracks[key[0]], self.tracks[key[1]], dist) for key, dist in gaps.items()}
+        companions = self._companions(gaps, flags)
         for key, dist in gaps.items():
             self.near[key] = self.near.get(key, 0) + int(dist <= self.p.ours_near)
             # Near is also judged against the pair's own group's spacing (``ours_spacing_ratio``).
-            flag = 0 if self._spaced_out(key, dist, gaps, flags) else flags[key]
+            flag = 0 if self._spaced_out(key, dist, companions) else flags[key]
             if flag is None:  # no evidence either way (ours_standing_links)
                 continue
             self.pairs.setdefault(key, deque(maxlen=max(1, self.p.ours_cohesion_window))).append(flag)

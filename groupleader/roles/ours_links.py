@@ -57,13 +57,22 @@ class PairLinks:
         # Already together and closing in (a visitor stepping up to the guide) keeps the link.
         return int(self.affinity(a.tid, b.tid) >= self.p.ours_affinity and float((b.foot - a.foot) @ (vb - va)) < 0)
 
-    def _spaced_out(self, key: tuple[int, int], dist: float, gaps: dict[tuple[int, int], float],
-                    flags: dict[tuple[int, int], int | None]) -> bool:
+    def _companions(self, gaps: dict[tuple[int, int], float], flags: dict[tuple[int, int], int | None]
+                    ) -> dict[int, list[tuple[float, int]]]:
+        """Each person's two nearest companions seen now, as (distance, person): the pairs of
+        ``gaps`` (this frame's :meth:`_gap`) linked, or near and co-moving on this frame
+        (``flags``, :meth:`_linked_now`). Two, so that a pair's own link can be left out."""
+        out: dict[int, list[tuple[float, int]]] = {}
+        for key, d in gaps.items():
+            if flags[key] == 1 or key in self.linked:
+                for x, y in (key, key[::-1]):
+                    out[x] = sorted(out.get(x, []) + [(d, y)])[:2]
+        return out
+
+    def _spaced_out(self, key: tuple[int, int], dist: float, companions: dict[int, list[tuple[float, int]]]) -> bool:
         """True when the pair ``key``, ``dist`` apart and within ``ours_near``, is more than
-        ``ours_spacing_ratio`` times further apart than either of them is from a companion seen
-        now (a third person linked to them, or near and co-moving with them on this frame:
-        ``flags``, :meth:`_linked_now` of every pair seen; ``gaps``, their :meth:`_gap`), and
-        further apart than ``ours_personal``.
+        ``ours_spacing_ratio`` times further apart than either of them is from another companion
+        seen now (:meth:`_companions`), and further apart than ``ours_personal``.
 
         Near is then judged against the group's own spacing as well as the absolute
         ``ours_near``: a passer-by walking in step beside a pair two or three times their own
@@ -75,8 +84,8 @@ class PairLinks:
         ratio = self.p.ours_spacing_ratio
         if ratio <= 0 or dist > self.p.ours_near:
             return False
-        own = min((d for k, d in gaps.items()
-                   if k != key and (k[0] in key or k[1] in key) and (flags[k] == 1 or k in self.linked)),
+        a, b = key
+        own = min([d for d, y in companions.get(a, []) if y != b] + [d for d, y in companions.get(b, []) if y != a],
                   default=float("inf"))
         return dist > max(ratio * own, self.p.ours_personal)  # friends beside a couple arm in arm stay in
 
