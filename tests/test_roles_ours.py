@@ -298,7 +298,8 @@ def test_passer_by_in_step_beside_a_pair_at_another_depth_is_not_taken_into_it()
     # foot 30 px lower) at the pair's image speed, 165 px ahead of the front one: 0.75 mean
     # heights from him (within ours_near, 0.9; one depth by heights and speeds, sqrt(1.25 x 1)),
     # so 2.5 times the pair's own spacing. Judged against that spacing he is no companion of
-    # theirs; judged on ours_near alone (ratio 0: off) he joins them and, in front, leads them.
+    # theirs; judged on ours_near alone (the test off: ours_personal at ours_near) he joins them
+    # and, in front, leads them.
     walk = ((1, 200, 2.0),)
     people = {1: person(300, moves=walk), 2: person(360, moves=walk),
               3: person(525, 470, moves=walk, height=250)}
@@ -306,7 +307,7 @@ def test_passer_by_in_step_beside_a_pair_at_another_depth_is_not_taken_into_it()
     roles, groups = roles_on(released, 150), groups_on(released, 150)
     assert groups[3] == -1 and roles[3] == NON_MEMBER
     assert groups[1] == groups[2] >= 0
-    off = run(people, 200, params=RoleParams(mode="ours", ours_spacing_ratio=0.0))
+    off = run(people, 200, params=RoleParams(mode="ours", ours_personal=RoleParams().ours_near))
     assert groups_on(off, 150)[3] == groups_on(off, 150)[1] >= 0
     assert roles_on(off, 150)[3] == LEADER
 

@@ -11,7 +11,7 @@ static false positives. Here roles come from evidence accumulated per tracked pe
   (``ours_affinity``) near (bottom-centre distance <= ``ours_near`` mean heights, heights within
   ``ours_height_ratio``) and co-moving (velocity difference small, at one depth by their heights
   and image speeds; both standing that near counts, ``ours_standing_links``), and not more
-  than ``ours_spacing_ratio`` times as far apart as either is from another companion unless
+  than ``ours_primary_margin`` times as far apart as either is from another companion unless
   within ``ours_personal`` (near judged against the group's own spacing: a passer-by beside a
   pair stays out); a
   linked pair still in step up to ``ours_keep_apart`` heights apart keeps its link (a file of
@@ -169,7 +169,7 @@ class OurRoles(PersonIdentity, PairLinks, Grouping, LeaderChoice):
         companions = self._companions(gaps, flags)
         for key, dist in gaps.items():
             self.near[key] = self.near.get(key, 0) + int(dist <= self.p.ours_near)
-            # Near is also judged against the pair's own group's spacing (``ours_spacing_ratio``).
+            # Near is also judged against the pair's own group's spacing (``ours_primary_margin``).
             flag = 0 if self._spaced_out(key, dist, companions) else flags[key]
             if flag is None:  # no evidence either way (ours_standing_links)
                 continue

@@ -2,7 +2,7 @@
 
 A pair is linked on a frame when near and co-moving at one depth (``ours_near``,
 ``ours_velocity_rel``, depths by heights and image speeds); a pair further apart than
-``ours_spacing_ratio`` times either one's distance to another companion, and beyond
+``ours_primary_margin`` times either one's distance to another companion, and beyond
 ``ours_personal``, is not linked on that frame (near is judged against the group's own spacing as
 well); its affinity is the share of its last
 ``ours_cohesion_window`` common frames linked; linked at ``ours_affinity``. A part of :class:`groupleader.roles.ours.OurRoles`, which holds the
@@ -71,7 +71,7 @@ class PairLinks:
 
     def _spaced_out(self, key: tuple[int, int], dist: float, companions: dict[int, list[tuple[float, int]]]) -> bool:
         """True when the pair ``key``, ``dist`` apart and within ``ours_near``, is more than
-        ``ours_spacing_ratio`` times further apart than either of them is from another companion
+        ``ours_primary_margin`` times further apart than either of them is from another companion
         seen now (:meth:`_companions`), and further apart than ``ours_personal``.
 
         Near is then judged against the group's own spacing as well as the absolute
@@ -81,7 +81,7 @@ class PairLinks:
         spreads out evenly (a file, visitors round their guide) each pair is within the ratio of
         its nearer neighbours. The companion is judged on this frame (not only on the links), so
         a passer-by who walks beside the pair from its first frame is kept out as well."""
-        ratio = self.p.ours_spacing_ratio
+        ratio = self.p.ours_primary_margin
         if ratio <= 0 or dist > self.p.ours_near:
             return False
         a, b = key

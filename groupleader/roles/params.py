@@ -12,7 +12,7 @@ _ranges("roles", "state_frames:>=1 state_moving:>=0 state_moving_share:0..1 prox
                  "true_member_distance:>=0 activeness_window:>=0 activeness_tolerance:>=0 exponential_window:>=1 "
                  "exponential_tau:>=0 ours_latency:>=0 ours_history:>=1 ours_velocity_frames:>=2 "
                  "ours_min_speed:>=0 ours_onset_move:>=0 ours_onset_rest:>=0 ours_onset_tie:>=0 "
-                 "ours_near:>=0 ours_spacing_ratio:>=0 ours_personal:>=0 ours_height_ratio:>=1 "
+                 "ours_near:>=0 ours_personal:>=0 ours_height_ratio:>=1 "
                  "ours_velocity_rel:>=0 ours_keep_apart:>=0 ours_cohesion_window:>=1 ours_affinity:0..1 "
                  "ours_min_common:>=0 ours_cam_speed_ratio:>0 ours_front_share:0..1 "
                  "ours_primary_margin:>=0 "
@@ -94,20 +94,21 @@ class RoleParams:
     #: the last two) went in the third pass of docs/notebook/2026-12-24-fewer-knobs.md, where
     #: judging them at 0.9 lost nothing on the suite's report split.
     ours_near: float = 0.9
-    #: ... and no more than this many times as far apart as either of them is from another
-    #: companion seen on the frame (linked to them, or near and co-moving now): near is also
-    #: judged against the group's own spacing (``ours_links._spaced_out``); 0: off. Without it a
+    #: ... and no more than ``ours_primary_margin`` times as far apart as either of them is from
+    #: another companion seen on the frame (linked to them, or near and co-moving now): near is
+    #: also judged against the group's own spacing (``ours_links._spaced_out``). Without it a
     #: passer-by walking in step 0.8 heights beside a pair 0.3 apart on PETS09-S2L1 joined the
-    #: pair and led it. Tuned (tuning split, role replay): 2-3 gave the same answers, 1.5 split
-    #: PETS09-S3-MF1's guided group, 3.5 kept the passer-by; 2, the lower end, also keeps out
-    #: a walker at 2-2.5 times a pair's spacing (docs/notebook/2026-12-24-passer-by.md).
-    ours_spacing_ratio: float = 2.0
+    #: pair and led it. A ratio of 2-3 gave the same answers on the tuning split (role replay),
+    #: 1.5 split PETS09-S3-MF1's guided group, 3.5 kept the passer-by
+    #: (docs/notebook/2026-12-24-passer-by.md); it is the margin by which one choice outweighs
+    #: the next, so it is ``ours_primary_margin`` (2), not a field of its own.
     #: ... but a pair within this many mean heights is never too far apart for its group: the
     #: outer edge of Hall's personal distance, 1.2 m, at which friends walk (Hall 1966, "The
     #: Hidden Dimension"; 0.7 heights for 1.7 m people). Without it a friend 0.55 heights beside
     #: a couple walking arm in arm 0.2 apart was left out of their group (tests/test_roles_ours.py);
-    #: 0.4-0.8 gave the tuning split's answers at ``ours_spacing_ratio`` 2, 0.9 (``ours_near``)
-    #: turns the test off (docs/notebook/2026-12-24-passer-by.md).
+    #: 0.4-0.8 gave the tuning split's answers, 0.9 (``ours_near``) turns the test off; on
+    #: trajectories labelled by others (``benchmarks/groups.py``, the ``ours`` logic) 0 instead of
+    #: 0.7 lowers UCY Zara01's pairwise F1 0.894 -> 0.881 (docs/notebook/2026-12-24-passer-by.md).
     ours_personal: float = 0.7
     #: ... and box heights within this ratio (people at other depths are not together): heights
     #: and image speeds for another depth (``_one_depth``).
@@ -152,7 +153,8 @@ class RoleParams:
     #: labelled leaders' median ratios on the GT boxes of the four real sequences (3.6-6.7) and
     #: the abreast pair's of PETS09-S2L1 (1.1-1.9 while one of them looks ahead); tuning split,
     #: docs/notebook/2026-12-24-multi-group.md. (3) The top gesturer's share over the second's.
-    #: 0: all three off.
+    #: (4) A pair within ``ours_near`` is linked only while no more than this many times as far
+    #: apart as either is from another companion (``ours_personal`` above). 0: all four off.
     ours_primary_margin: float = 2.0
     #: Identity (ours): a track id keeps its person while its box's foot stays within this many
     #: heights of where that person should be (last foot + velocity x frames since); a bigger
