@@ -124,8 +124,13 @@ class Copy:
             raise ValueError("a copy keeps every step-th frame or drops every drop-th, not both")
 
     @property
+    def resampled(self) -> bool:
+        """Frames are removed (every step-th kept, or every drop-th dropped): numbers change."""
+        return self.step > 1 or self.drop > 0
+
+    @property
     def family(self) -> str:
-        same = self.name == "original" or self.link or self.step > 1 or self.drop > 0
+        same = self.name == "original" or self.link or self.resampled
         return "original" if same else self.name
 
     @property
@@ -366,7 +371,7 @@ def transform_gt_rows(rows: np.ndarray, copy: Copy, width: int, height: int, end
         rows = rows[kept]
     rows = rows.copy()
     rows[:, 2:6] = box
-    if copy.step > 1 or copy.drop:
+    if copy.resampled:
         kept, new = frame_map(rows[:, 0].astype(int), copy)
         rows = rows[kept]
         rows[:, 0] = new[kept]
@@ -479,7 +484,7 @@ def _write_roles(src: Path | None, dst: Path, copy: Copy) -> None:
     with open(dst, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
         for k, row in enumerate(rows):
-            if k and len(row) >= 4 and (copy.step > 1 or copy.drop) and not row[0].startswith("#"):
+            if k and len(row) >= 4 and copy.resampled and not row[0].startswith("#"):
                 lo, hi = copy_range(int(row[2]) if row[2] else None, int(row[3]) if row[3] else None, copy)
                 if lo is not None and hi is not None and lo > hi:
                     continue  # no kept frame in the range: the id has no box there either
