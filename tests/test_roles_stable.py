@@ -225,10 +225,12 @@ def test_a_person_who_turns_back_or_shrinks_alone_stays_one_person():
     assert len(set(persons_of_track_1(crossing(155.0, back=False)))) == 1  # shrinks, walks on
 
 
-def late_guide(lead_px: float):
-    """A follower (id 2) walking right from frame 5; the guide (id 1), ``lead_px`` ahead in the
-    same lane, is detected only from frame 96 of a 120-frame clip (the detector missed him)."""
-    people = {1: person(300 + lead_px, 440, moves=((5, 120, 1.8),)), 2: person(300, 440, moves=((5, 120, 1.8),))}
+def late_guide(lead_px: float, side_px: float = 0.0):
+    """A follower (id 2) walking right from frame 5; the guide (id 1), ``lead_px`` ahead and
+    ``side_px`` beside the follower's lane, is detected only from frame 96 of a 120-frame clip
+    (the detector missed him)."""
+    people = {1: person(300 + lead_px, 440 + side_px, moves=((5, 120, 1.8),)),
+              2: person(300, 440, moves=((5, 120, 1.8),))}
     return frames_of(people, 120, absent={(f, 1) for f in range(1, 96)})
 
 
@@ -256,21 +258,15 @@ def test_the_look_back_needs_min_common_common_sightings():
     assert logic._front_in_hindsight(core) == logic._person_of[1]
 
 
-def late_guide_beside(side_px: float):
-    """``late_guide(50.0)`` with the guide ``side_px`` beside the follower's lane too."""
-    people = {1: person(350, 440 + side_px, moves=((5, 120, 1.8),)), 2: person(300, 440, moves=((5, 120, 1.8),))}
-    return frames_of(people, 120, absent={(f, 1) for f in range(1, 96)})
-
-
 def test_a_lead_on_only_some_frames_names_nobody_at_the_end():
     # 50 px ahead and 26 px beside: the lead is just under ours_primary_margin (2) times the
     # sideways offset, and the 2 px box jitter puts the follower behind him (not beside) on 7 of
     # the 25 common frames only (measured along the walk), under ours_front_share (0.6): nobody.
-    assert roles_on(replay(late_guide_beside(26.0)), 110) == {1: MEMBER, 2: MEMBER}
+    assert roles_on(replay(late_guide(50.0, 26.0)), 110) == {1: MEMBER, 2: MEMBER}
     # ... 22 px beside is behind on 24 of them; so is a lead of a quarter height straight ahead
     # (50 px, no offset) and one of 20 px (a tenth of a height: no minimum lead is asked along
     # the walk, only the follower behind).
-    for frames in (late_guide_beside(22.0), late_guide(50.0), late_guide(20.0)):
+    for frames in (late_guide(50.0, 22.0), late_guide(50.0), late_guide(20.0)):
         assert roles_on(replay(frames), 110) == {1: LEADER, 2: MEMBER}
 
 
@@ -293,7 +289,7 @@ def test_two_people_each_ahead_on_some_frames_name_nobody_at_the_end():
 
     assert look_back(frames)[1] is None
     # The same share with one person front-most (the other behind) on some frames only: he leads.
-    logic, leader = look_back(late_guide_beside(26.0))
+    logic, leader = look_back(late_guide(50.0, 26.0))
     assert leader == logic._person_of[1]
 
 
